@@ -59,7 +59,7 @@ def test_candidate_pairs_respect_cutoff_and_do_not_overlap():
     cands = candidate_pairs([e, e], 3, 5, 1.0, cutoff=0.2)
     assert cands
     for (sa, s, L), lst in cands.items():
-        for q, (sb, t), _ in lst:
+        for q, (sb, t), _, _ in lst:
             assert q / math.sqrt(2 * L) <= 0.2 + 1e-12
             if sa == sb:
                 assert not ({(s + j) % 40 for j in range(L)} & {(t + j) % 40 for j in range(L)})

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from host.dissect.approx.shapes import corner_indices
+
 
 def edge_vectors(points):
     return np.roll(points, -1, axis=0) - points
@@ -70,6 +72,33 @@ def incompatibility_tables(edges, lengths, allow_flip=False):
     return tables
 
 
+def boundary_features(edges):
+    """Per shape, a boolean array over sample points: True where the boundary has a corner
+    (shapes.corner_indices on the resampled boundary; sample i is where edge i starts)."""
+    out = []
+    for e in edges:
+        f = np.zeros(len(e), bool)
+        f[corner_indices(np.cumsum(e, axis=0) - e[0])] = True
+        out.append(np.roll(f, 1))  # cumsum point i is the end of edge i, i.e. sample i+1
+    return out
+
+
+def loose_ends(features, sa, s, sb, t, L, reversed_):
+    """How many of a pair's two end correspondences have a feature on neither side.
+
+    I's start corresponds to Ĩ's start, or to Ĩ's end when Q reverses (same shape xor mirror).
+    On a straight or circular arc Q̄ does not change when an interval end slides along it, so
+    Q̄ cannot say where such an end lies; the only points the shapes themselves single out are
+    their corners.  An end anchored at a corner on at least one of its two shapes is fixed by the
+    geometry; an end anchored on neither is one arbitrary pick out of a run of equal ones."""
+    na, nb = len(features[sa]), len(features[sb])
+    a0, a1 = features[sa][s % na], features[sa][(s + L) % na]
+    b0, b1 = features[sb][t % nb], features[sb][(t + L) % nb]
+    if reversed_:
+        b0, b1 = b1, b0
+    return int(not (a0 or b0)) + int(not (a1 or b1))
+
+
 def _overlaps(sa, s, L, sb, t, Lb, n):
     if sa != sb:
         return False
@@ -77,13 +106,18 @@ def _overlaps(sa, s, L, sb, t, Lb, n):
     return any((t + j) % n in a for j in range(Lb))
 
 
-def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15)):
+def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15),
+                    end_cost=0.025):
     """All candidate correspondences with normalised incompatibility ≤ cutoff.
 
     The normalisation divides Q̄ by the RMS length of the two intervals' edge vectors
     (h·sqrt(2L)): a relative mismatch, so one cutoff serves every interval length.
-    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror), ...] sorted by Q̄}."""
+    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror, loose), ...]} sorted by
+    Q̄ + end_cost·h·loose, `loose` the pair's ends anchored at no corner (`loose_ends`): among
+    partners of (nearly) equal Q̄, the ones whose ends sit at corners come first and survive
+    the near-duplicate suppression."""
     n = [len(e) for e in edges]
+    features = boundary_features(edges)
     tables = incompatibility_tables(edges, range(lmin, lmax + 1), allow_flip)
     cands = {}
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
@@ -115,11 +149,12 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
                 if sa == sb and (s == t or _overlaps(sa, s, L, sb, t, L, n[sa])):
                     continue
                 q, m = float(Q[s, t]), bool(mirror[s, t])
-                cands.setdefault((sa, s, L), []).append((q, (sb, t), m))
+                loose = loose_ends(features, sa, s, sb, t, L, (sa == sb) != m)
+                cands.setdefault((sa, s, L), []).append((q, (sb, t), m, loose))
                 if sa != sb or s != t:
-                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m))
+                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m, loose))
     for key in cands:
-        cands[key] = sorted(cands[key])[:64]
+        cands[key] = sorted(cands[key], key=lambda c: (c[0] + end_cost * h * c[3], c[1], c[2]))[:64]
     # de-duplicate the same-shape pairs added twice, and keep only the best of partners that are
     # the same interval slid by a segment or two (near-duplicates would crowd out real alternatives)
     for key, v in cands.items():
@@ -128,7 +163,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
             sb, t = item[1]
             if item[1] in seen:
                 continue
-            if any(sb == ob and min((t - ot) % n[sb], (ot - t) % n[sb]) <= suppress for _, (ob, ot), _ in out):
+            if any(sb == ob and min((t - ot) % n[sb], (ot - t) % n[sb]) <= suppress for _, (ob, ot), _, _ in out):
                 continue
             seen.add(item[1])
             out.append(item)
@@ -136,13 +171,14 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     return cands
 
 
-def _segment_lower_bounds(cands, n, pair_cost=0.0):
-    """Per segment, a lower bound of the share of ΣQ̄ any pair covering it pays (Q̄ / 2L)."""
+def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
+    """Per segment, a lower bound of the share of the partition cost any pair covering it pays."""
     lb = [np.full(k, np.inf) for k in n]
     for (sa, s, L), lst in cands.items():
         if not lst:
             continue
-        share = (lst[0][0] + pair_cost) / (2 * L)  # a pair's cost shared by its 2L segments
+        # a pair's cost shared by its 2L segments
+        share = min(q + pair_cost + end_cost * loose for q, _, _, loose in lst) / (2 * L)
         for j in range(L):
             p = (s + j) % n[sa]
             lb[sa][p] = min(lb[sa][p], share)
@@ -150,7 +186,7 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6):
+                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: always extend the first uncovered segment (shape 0
@@ -159,12 +195,14 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     skip pairs above `cutoff` (poor similarity), and bound by the per-segment lower bound.
     `pair_cost` (in units of h) is added per pair: it only breaks the many ties of straight
     or circular boundaries (where every pairing has Q̄ = 0) towards fewer connection
-    constraints, i.e. a smaller search tree.
+    constraints, i.e. a smaller search tree; `end_cost` per pair end anchored at no corner
+    (`loose_ends`) breaks the remaining ties towards partitions whose interval ends the
+    shapes' corners determine.  Both are small against the Q̄ of a poor pair.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
-    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff)
-    seg_lb = _segment_lower_bounds(cands, n, pair_cost * h)
+    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost)
+    seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []
     covered = [np.zeros(k, bool) for k in n]
@@ -244,11 +282,12 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             # all (length, partner) choices, cheapest per covered segment first
             choices = []
             for L in range(lmin, top + 1):
-                for q, (sb, t), mirror in cands.get((sa, s, L), [])[:max_partners]:
-                    choices.append(((q + pair_cost * h) / (2 * L), L, q, sb, t, mirror))
+                for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
+                    paid = q + (pair_cost + end_cost * loose) * h
+                    choices.append((paid / (2 * L), L, q, sb, t, mirror, paid))
             choices.sort()
-            for _, L, q, sb, t, mirror in choices:
-                c2 = cost + q + pair_cost * h
+            for _, L, q, sb, t, mirror, paid in choices:
+                c2 = cost + paid
                 if c2 >= worst():
                     continue
                 mark(sa, s, L, True)

@@ -173,24 +173,45 @@ def shape_doc(shape):
             "outline": [[float(x), float(y)] for x, y in shape["outline"]], "holes": []}
 
 
-CORNER_TURN_DEG = 30.0  # a corner turns more than this; the constructed pairs' waves turn up to ~28° per vertex
+CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever its neighbours do
+MIN_CORNER_DEG = 5.0  # below this a corner cut off inside a segment costs under ~2.5° of edge angle
 
 
-def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
-    """Vertices of the closed polygon where the boundary turns by more than `min_turn_deg`
-    (at most `max_corners` of them, the sharpest), in boundary order."""
+def vertex_turns(pts):
+    """(indices of the vertices with a non-zero edge before them, their signed turns in radians,
+    their dual lengths: half the edges on either side)."""
     pts = np.asarray(pts, float)
     e = np.roll(pts, -1, axis=0) - pts
     z = e[:, 0] + 1j * e[:, 1]
-    keep = np.abs(z) > 1e-12
-    idx = np.flatnonzero(keep)
-    if len(idx) < 3:
-        return np.zeros(0, int), np.zeros(0)
+    idx = np.flatnonzero(np.abs(z) > 1e-12)
     zz = z[idx]
-    turn = np.abs(np.angle(zz * np.conj(np.roll(zz, 1))))
-    sharp = np.flatnonzero(turn > np.radians(min_turn_deg))
+    turn = np.angle(zz * np.conj(np.roll(zz, 1)))
+    dual = 0.5 * (np.abs(zz) + np.abs(np.roll(zz, 1)))
+    return idx, turn, dual
+
+
+def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
+    """Vertices of the closed polygon that are corners, in boundary order (at most `max_corners`,
+    the most pronounced).
+
+    A vertex is a corner when it turns by more than `min_turn_deg`, or when its turn is
+    concentrated at it: more than half of the turn is a jump not explained by the turning
+    density of its two neighbours (a smooth curve turns at a vertex about its neighbours'
+    density times its length; a corner turns that plus its tangent jump), and no neighbour
+    that passes this test has the larger jump (the corner's own turn inflates its neighbours').
+    The second test finds flat corners on wavy boundaries whose waves turn more per vertex than
+    the corner does, which no absolute threshold separates; `MIN_CORNER_DEG` ignores noise."""
+    idx, turn, dual = vertex_turns(pts)
+    if len(idx) < 3:
+        return np.zeros(0, int)
+    density = turn / dual
+    jump = np.abs(turn - dual * 0.5 * (np.roll(density, 1) + np.roll(density, -1)))
+    cand = (jump > 0.5 * np.abs(turn)) & (np.abs(turn) > np.radians(MIN_CORNER_DEG))
+    cj = np.where(cand, jump, -1.0)
+    concentrated = cand & (cj >= np.roll(cj, 1)) & (cj >= np.roll(cj, -1))
+    sharp = np.flatnonzero((np.abs(turn) > np.radians(min_turn_deg)) | concentrated)
     if max_corners is not None and len(sharp) > max_corners:
-        sharp = np.sort(sharp[np.argsort(-turn[sharp], kind="stable")[:max_corners]])
+        sharp = np.sort(sharp[np.argsort(-np.maximum(jump[sharp], np.abs(turn[sharp])), kind="stable")[:max_corners]])
     return idx[sharp]
 
 
