@@ -48,9 +48,11 @@ def _fit(src_a, src_b, dst_a, dst_b):
 
 
 def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
-    """(shape_a, shape_b, pieces) with an exact K-piece dissection, K in {2, 3}.
+    """(shape_a, shape_b, pieces) with an exact K-piece dissection, K ≥ 2.
 
     Shapes are kerf.shape-like dicts with 'outline' arrays; pieces are the K local outlines."""
+    if K < 2:
+        raise ValueError(f"an exact pair needs at least 2 pieces, got K={K}")
     rng = np.random.default_rng(seed)
     for _ in range(200):
         a, b, c_ang = size * rng.uniform(0.7, 1.0), size * rng.uniform(0.6, 0.9), rng.uniform(0.9, 1.6)
@@ -60,13 +62,14 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
         # glue: (piece, edge) pairs per arrangement
         glue1 = [((0, 0), (1, 0))]
         glue2 = [((0, 1), (1, 1))]
-        if K == 3:
-            f2 = np.linalg.norm(Q[0] - Q[2])
-            e2 = np.linalg.norm(P[0] - P[2])
-            R_ = _triangle(f2, e2, rng.uniform(0.8, 1.8))
-            tris.append(R_)
-            glue1.append(((1, 2), (2, 0)))
-            glue2.append(((0, 2), (2, 1)))
+        # piece k's edge 0 is glued to piece k-1's edge 2 in arrangement 1 (a strip) and its edge 1
+        # to piece k-2's edge 2 in arrangement 2; both host edges are still free there
+        for k in range(2, K):
+            host1, host2 = tris[k - 1], tris[k - 2]
+            tris.append(_triangle(np.linalg.norm(host1[0] - host1[2]), np.linalg.norm(host2[0] - host2[2]),
+                                  rng.uniform(0.8, 1.8)))
+            glue1.append(((k - 1, 2), (k, 0)))
+            glue2.append(((k - 2, 2), (k, 1)))
         if any(min(np.linalg.norm(t[i] - t[(i + 1) % 3]) for i in range(3)) < 0.3 * size for t in tris):
             continue
         profiles = [[_profile(rng, amp) for _ in range(3)] for _ in tris]
