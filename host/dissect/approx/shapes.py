@@ -174,7 +174,8 @@ def shape_doc(shape):
 
 
 CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever its neighbours do
-MIN_CORNER_DEG = 5.0  # below this a corner cut off inside a segment costs under ~2.5° of edge angle
+MIN_CORNER_DEG = 10.0  # flatter corners: a wave vertex next to one turns as much (its place is not determined),
+#                        and cut off inside a segment it costs at most half its turn on that segment
 
 
 def vertex_turns(pts):

@@ -1,0 +1,91 @@
+"""§5.1 inputs and correspondences: corners, the tie-break of equal Q̄, constructed pairs."""
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+
+from host.dissect.approx.construct import exact_pair
+from host.dissect.approx.correspond import best_partitions, boundary_features, edge_vectors, loose_ends
+from host.dissect.approx.dissect import discretise, dissect, interval_limits
+from host.dissect.approx.shapes import corner_indices, equalise_areas, resample
+
+BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
+SQUARE = {"name": "square", "outline": np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float), "holes": []}
+
+
+def _circle(n, r=10.0):
+    a = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+
+def test_corners_are_polygon_vertices_not_smooth_curve_samples():
+    hexagon = _circle(6)
+    assert list(corner_indices(hexagon)) == list(range(6))
+    assert len(corner_indices(_circle(200))) == 0  # 1.8° per vertex, evenly spread
+    # a 20° kink in the middle of a straight, densely sampled side is a corner; its neighbours are not
+    side = np.column_stack([np.linspace(0, 50, 26)[:-1], np.zeros(25)])
+    d = np.array([math.cos(math.radians(20)), math.sin(math.radians(20))])
+    bent = np.vstack([side, [50, 0] + np.outer(np.arange(0, 25) * 2.0, d), [[0, 30]]])
+    c = set(corner_indices(bent).tolist())
+    assert 25 in c and 24 not in c and 26 not in c
+
+
+def test_a_flat_corner_among_steeper_waves_is_found():
+    # exact_pair(3, 0)'s second shape turns 25.8° at vertex 15, where two pieces' wavy edges meet,
+    # while the waves themselves turn up to 28° per vertex (vertices 23 and 71 of the first shape)
+    a, b, _ = exact_pair(3, 0)
+    joints = [15, 31, 47, 63, 79]
+    assert list(corner_indices(a["outline"])) == joints
+    assert list(corner_indices(b["outline"])) == joints
+
+
+def test_loose_ends_count_pair_ends_without_a_corner_on_either_side():
+    sq = resample(SQUARE["outline"], 16)  # corners at samples 0, 4, 8, 12
+    e = edge_vectors(sq)
+    f = boundary_features([e])
+    assert np.flatnonzero(f[0]).tolist() == [0, 4, 8, 12]
+    assert loose_ends(f, 0, 0, 0, 8, 4, True) == 0  # a whole side against the opposite side
+    assert loose_ends(f, 0, 1, 0, 9, 2, True) == 2  # middle thirds: both ends free
+    assert loose_ends(f, 0, 0, 0, 9, 2, True) == 1  # start 0 ↔ end 11: corner on one side
+
+
+def test_bar_and_square_through_the_whole_pipeline():
+    # 322 partitions tie at ΣQ̄ = 0 on these straight sides; the corner-anchored ones come first
+    doc = dissect([BAR, SQUARE], 2, segments=36, partitions=2, time_limit=60, seed=0, workers=1)
+    st = doc["stats"]
+    assert all(v >= 0.97 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 1.0
+    assert st["connection_constraints"] == 4
+
+
+def test_three_piece_pair_gets_its_exact_correspondences():
+    # the 5 connection constraints of the construction: every interval is one wavy piece edge
+    a, b, _ = exact_pair(3, 0)
+    scaled, _ = equalise_areas([a, b])
+    pts, h, arcs = discretise(scaled, 96)
+    edges = [edge_vectors(p) / h for p in pts]
+    lo, hi = interval_limits([len(p) for p in pts], 3)
+    parts = best_partitions(edges, lo, hi, 1.0, max_pairs=8, keep=2, node_limit=20000)
+    assert parts
+    best = parts[0]
+    assert len(best) == 5
+    assert sum(q for _, _, q, _ in best) < 1e-6
+    starts = [np.concatenate([[0], np.cumsum(c)[:-1]]).tolist() for c in arcs]
+    for ia, ib, _, _ in best:
+        for sh, s, _ in (ia, ib):
+            assert s in starts[sh]  # intervals start at the shapes' corners
+
+
+@pytest.mark.parametrize("K", [2, 3, 4])
+def test_constructed_pairs_are_exact_dissections(K):
+    for seed in range(3):
+        a, b, pieces = exact_pair(K, seed)
+        assert len(pieces) == K
+        total = sum(Polygon(p).area for p in pieces)
+        for s in (a, b):
+            poly = Polygon(s["outline"])
+            assert poly.is_valid and poly.exterior.is_ccw
+            assert poly.area == pytest.approx(total, rel=1e-6)
+    with pytest.raises(ValueError):
+        exact_pair(1, 0)
