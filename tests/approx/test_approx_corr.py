@@ -31,6 +31,14 @@ def test_corners_are_polygon_vertices_not_smooth_curve_samples():
     assert 25 in c and 24 not in c and 26 not in c
 
 
+def test_a_cluster_of_corners_below_the_search_resolution_keeps_its_sharpest():
+    # a 40 mm square with a 2 mm bump on its bottom side: the bump's three corners lie within
+    # CORNER_GAP of each other, only its apex (turning 90°) stays a corner
+    pts = np.array([[0, 0], [19, 0], [20, 1], [21, 0], [40, 0], [40, 40], [0, 40]], float)
+    assert corner_indices(pts).tolist() == [0, 2, 4, 5, 6]
+    assert corner_indices(pts, max_corners=2).tolist() == [0, 2]  # all turn 90°: the first ones
+
+
 def test_a_flat_corner_among_steeper_waves_is_found():
     # exact_pair(3, 0)'s second shape turns 25.8° at vertex 15, where two pieces' wavy edges meet,
     # while the waves themselves turn up to 28° per vertex (vertices 23 and 71 of the first shape)

@@ -186,7 +186,7 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025):
+                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025, max_choices=None):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: always extend the first uncovered segment (shape 0
@@ -286,6 +286,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
                     paid = q + (pair_cost + end_cost * loose) * h
                     choices.append((paid / (2 * L), L, q, sb, t, mirror, paid))
             choices.sort()
+            choices = choices[:max_choices]
             for _, L, q, sb, t, mirror, paid in choices:
                 c2 = cost + paid
                 if c2 >= worst():

@@ -174,6 +174,12 @@ def shape_doc(shape):
 
 
 CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever its neighbours do
+# Corners closer than this fraction of the perimeter (three segments at the default 48 per shape)
+# keep only the most pronounced one: every corner is a sample point, so a cluster of them (a
+# hand-drawn stem or paw) would force one-segment arcs of unequal lengths that match nothing,
+# while the cluster as a whole is a detail below the search resolution.  A fixed fraction and not
+# the segment length, so that every resolution of one search sees the same corners.
+CORNER_GAP = 1.0 / 16
 MIN_CORNER_DEG = 10.0  # flatter corners: a wave vertex next to one turns as much (its place is not determined),
 #                        and cut off inside a segment it costs at most half its turn on that segment
 
@@ -193,7 +199,7 @@ def vertex_turns(pts):
 
 def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     """Vertices of the closed polygon that are corners, in boundary order (at most `max_corners`,
-    the most pronounced).
+    the sharpest).
 
     A vertex is a corner when it turns by more than `min_turn_deg`, or when its turn is
     concentrated at it: more than half of the turn is a jump not explained by the turning
@@ -201,7 +207,9 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     density times its length; a corner turns that plus its tangent jump), and no neighbour
     that passes this test has the larger jump (the corner's own turn inflates its neighbours').
     The second test finds flat corners on wavy boundaries whose waves turn more per vertex than
-    the corner does, which no absolute threshold separates; `MIN_CORNER_DEG` ignores noise."""
+    the corner does, which no absolute threshold separates; `MIN_CORNER_DEG` ignores noise.
+    Of corners within `CORNER_GAP` of each other only the sharpest is kept; `max_corners`
+    keeps the sharpest of those (the same ones at every count below the total)."""
     idx, turn, dual = vertex_turns(pts)
     if len(idx) < 3:
         return np.zeros(0, int)
@@ -211,9 +219,19 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     cj = np.where(cand, jump, -1.0)
     concentrated = cand & (cj >= np.roll(cj, 1)) & (cj >= np.roll(cj, -1))
     sharp = np.flatnonzero((np.abs(turn) > np.radians(min_turn_deg)) | concentrated)
-    if max_corners is not None and len(sharp) > max_corners:
-        sharp = np.sort(sharp[np.argsort(-np.maximum(jump[sharp], np.abs(turn[sharp])), kind="stable")[:max_corners]])
-    return idx[sharp]
+    pts = np.asarray(pts, float)
+    closed = np.vstack([pts, pts[:1]])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+    total = arc[-1]
+    kept = []
+    # by turn: a jump is inflated next to a sharper corner
+    for i in sharp[np.argsort(-np.abs(turn[sharp]), kind="stable")]:
+        d = np.abs(arc[idx[i]] - arc[idx[kept]]) if kept else np.zeros(0)
+        if np.all(np.minimum(d, total - d) >= CORNER_GAP * total):
+            kept.append(i)
+    if max_corners is not None:
+        kept = kept[:max_corners]
+    return idx[np.sort(np.array(kept, int))]
 
 
 def arc_counts(pts, n, corners):
