@@ -186,18 +186,19 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025, max_choices=None):
+                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
-    Enumerative branch and bound: always extend the first uncovered segment (shape 0
-    from the start of the interval covering segment 0, then the next shapes from a
-    segment following a covered one), try its intervals and their partners best first,
+    Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
+    before segment 0 in turn), then always extend the start of a free run (a free segment
+    after a covered one) that has the fewest choices left, try its intervals and their
+    partners best first,
     skip pairs above `cutoff` (poor similarity), and bound by the per-segment lower bound.
-    `pair_cost` (in units of h) is added per pair: it only breaks the many ties of straight
-    or circular boundaries (where every pairing has Q̄ = 0) towards fewer connection
-    constraints, i.e. a smaller search tree; `end_cost` per pair end anchored at no corner
-    (`loose_ends`) breaks the remaining ties towards partitions whose interval ends the
-    shapes' corners determine.  Both are small against the Q̄ of a poor pair.
+    `pair_cost` (in units of h) is added per pair: it trades ΣQ̄ against the number of
+    connection constraints (a smaller search tree), and alone decides the many ties of straight
+    or circular boundaries, where every pairing has Q̄ = 0; `end_cost` per pair end anchored at
+    no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
+    the shapes' corners determine.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
@@ -242,30 +243,48 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         for j in range(L):
             covered[sa][(s + j) % k] = v
 
-    def next_start(origin0):
+    def run_starts(origin0):
+        """Where the next interval may start: shape 0's origin before anything is placed on it,
+        else every free segment that follows a covered one (the start of a free run), on every
+        shape with something placed; (sa, None) for a shape with nothing placed yet.  None when
+        all is covered."""
+        out, untouched = [], []
         for sa in range(len(n)):
             cv = covered[sa]
             if cv.all():
                 continue
-            k = n[sa]
-            if sa == 0:
-                anchor = origin0
-            elif cv.any():
-                anchor = int(np.argmax(cv))
-            else:
-                return sa, None  # nothing placed on this shape yet: any offset
-            for i in range(k):
-                p = (anchor + i) % k
-                if not cv[p]:
-                    return sa, p
-        return None, None
+            if not cv.any():
+                if sa == 0:
+                    out.append((0, origin0))
+                else:
+                    untouched.append((sa, None))
+                continue
+            out.extend((sa, int(p)) for p in np.flatnonzero(~cv & np.roll(cv, 1)))
+        if not out and not untouched:
+            return None
+        return out or untouched[:1]
+
+    def choices_at(sa, s, cost):
+        """All (length, partner) choices for an interval starting at s that fit the free run and
+        whose partner is free, cheapest per covered segment first."""
+        top = lmin - 1
+        while top < lmax and free(sa, s, top + 1):
+            top += 1
+        out = []
+        for L in range(lmin, top + 1):
+            for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
+                paid = q + (pair_cost + end_cost * loose) * h
+                if cost + paid < worst() and free(sb, t, L):
+                    out.append((paid / (2 * L), L, q, sb, t, mirror, paid))
+        out.sort()
+        return out
 
     def rec(cost, origin0):
         state["nodes"] += 1
         if state["nodes"] > state["limit"]:
             return
-        sa, p = next_start(origin0)
-        if sa is None:
+        starts = run_starts(origin0)
+        if starts is None:
             if len(pairs) >= min_pairs:
                 heapq.heappush(best, (-cost, len(best), list(pairs)))
                 if len(best) > keep:
@@ -273,20 +292,16 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         if len(pairs) >= max_pairs:
             return
-        # an unanchored shape: the interval covering its segment 0 starts within lmax before it
-        starts = [(-o) % n[sa] for o in range(lmax)] if p is None else [p]
-        for s in starts:
-            top = lmin - 1
-            while top < lmax and free(sa, s, top + 1):
-                top += 1
-            # all (length, partner) choices, cheapest per covered segment first
-            choices = []
-            for L in range(lmin, top + 1):
-                for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
-                    paid = q + (pair_cost + end_cost * loose) * h
-                    choices.append((paid / (2 * L), L, q, sb, t, mirror, paid))
-            choices.sort()
-            choices = choices[:max_choices]
+        if starts[0][1] is None:
+            # an unanchored shape: the interval covering its segment 0 starts within lmax before it
+            sa = starts[0][0]
+            options = [(sa, s, choices_at(sa, s, cost)) for s in ((-o) % n[sa] for o in range(lmax))]
+        else:
+            # the free run start with the fewest choices (exact cover's most-constrained-first rule):
+            # a run that nothing can fill ends the branch at once instead of after the rest is tiled
+            sa, s, ch = min(((sa, s, choices_at(sa, s, cost)) for sa, s in starts), key=lambda o: len(o[2]))
+            options = [(sa, s, ch)]
+        for sa, s, choices in options:
             for _, L, q, sb, t, mirror, paid in choices:
                 c2 = cost + paid
                 if c2 >= worst():

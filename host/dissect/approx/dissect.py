@@ -137,9 +137,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         parts = correspondences
     else:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces;
-        # fewer than that rarely cover a naturalistic boundary at the search resolution)
+        # fewer than that rarely cover a naturalistic boundary at the search resolution).  Each
+        # constraint costs 0.3 h on top of its Q̄ (a typical good pair's Q̄ on a naturalistic pair):
+        # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search
         parts = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                node_limit=20000)
+                                node_limit=20000, pair_cost=0.3)
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
