@@ -97,3 +97,25 @@ def test_constructed_pairs_are_exact_dissections(K):
             assert poly.area == pytest.approx(total, rel=1e-6)
     with pytest.raises(ValueError):
         exact_pair(1, 0)
+
+
+def test_naturalistic_pair_gets_partitions_with_few_constraints():
+    # apple ↔ snake: before the most-constrained-first rule no partition was found within the
+    # node budget (a quarter of the pipeline's here); K = 6 should give M within K+2 .. 2K (the paper: 8–9 for 5–6 pieces)
+    from pathlib import Path
+
+    from host.dissect.approx.shapes import read_shape
+
+    ex = Path(__file__).resolve().parents[2] / "examples" / "shapes"
+    scaled, _ = equalise_areas([read_shape(ex / "apple.json"), read_shape(ex / "snake.json")])
+    pts, h, _ = discretise(scaled, 96)
+    edges = [edge_vectors(p) / h for p in pts]
+    lo, hi = interval_limits([len(p) for p in pts], 6)
+    parts = best_partitions(edges, lo, hi, 1.0, max_pairs=14, keep=1, node_limit=5000, pair_cost=0.3)
+    assert parts
+    assert 8 <= len(parts[0]) <= 12
+    covered = [np.zeros(len(p), int) for p in pts]
+    for ia, ib, _, _ in parts[0]:
+        for sh, s, L in (ia, ib):
+            covered[sh][(s + np.arange(L)) % len(pts[sh])] += 1
+    assert all((c == 1).all() for c in covered)  # a partition: every segment exactly once
