@@ -16,7 +16,7 @@ from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import best_partitions, edge_vectors
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import tree_search
-from host.dissect.approx.shapes import CORNER_TURN_DEG, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
+from host.dissect.approx.shapes import CORNER_TURN_DEG, arc_lengths, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
 from host.errors import InputError, JobFailed
 
 FORMAT = "kerf.approx-dissection/1"
@@ -53,8 +53,7 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
         if len(c) == 0:
             per_shape.append(None)
             continue
-        closed = np.vstack([pts, pts[:1]])
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        cum = arc_lengths(pts)
         per_shape.append(np.array([(cum[c[(i + 1) % len(c)]] - cum[c[i]]) % cum[-1] or cum[-1] for i in range(len(c))]))
     flat = sorted((L, a, i) for a, ls in enumerate(per_shape) if ls is not None for i, L in enumerate(ls))
     out = [None if ls is None else np.zeros(len(ls), int) for ls in per_shape]

@@ -149,12 +149,17 @@ def perimeter(pts):
     return float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum())
 
 
+def arc_lengths(pts):
+    """Arc length from pts[0] to each vertex of the closed polygon, and to pts[0] again (n+1 values)."""
+    closed = np.vstack([pts, pts[:1]])
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+
+
 def resample(pts, n):
     """n points uniformly spaced by arc length along the closed polygon, starting at pts[0]."""
     pts = np.asarray(pts, float)
     closed = np.vstack([pts, pts[:1]])
-    seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    cum = arc_lengths(pts)
     s = np.linspace(0.0, cum[-1], n, endpoint=False)
     x = np.interp(s, cum, closed[:, 0])
     y = np.interp(s, cum, closed[:, 1])
@@ -175,7 +180,7 @@ def shape_doc(shape):
 
 CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever its neighbours do
 # Corners closer than this fraction of the perimeter (three segments at the default 48 per shape)
-# keep only the most pronounced one: every corner is a sample point, so a cluster of them (a
+# keep only the sharpest one: every corner is a sample point, so a cluster of them (a
 # hand-drawn stem or paw) would force one-segment arcs of unequal lengths that match nothing,
 # while the cluster as a whole is a detail below the search resolution.  A fixed fraction and not
 # the segment length, so that every resolution of one search sees the same corners.
@@ -219,9 +224,7 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     cj = np.where(cand, jump, -1.0)
     concentrated = cand & (cj >= np.roll(cj, 1)) & (cj >= np.roll(cj, -1))
     sharp = np.flatnonzero((np.abs(turn) > np.radians(min_turn_deg)) | concentrated)
-    pts = np.asarray(pts, float)
-    closed = np.vstack([pts, pts[:1]])
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+    arc = arc_lengths(np.asarray(pts, float))
     total = arc[-1]
     kept = []
     # by turn: a jump is inflated next to a sharper corner
@@ -236,9 +239,7 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
 
 def arc_counts(pts, n, corners):
     """Segments per corner-to-corner arc (largest remainder), at least one each, summing to n."""
-    pts = np.asarray(pts, float)
-    closed = np.vstack([pts, pts[:1]])
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+    cum = arc_lengths(np.asarray(pts, float))
     total = cum[-1]
     c = list(corners)
     lens = np.array([(cum[c[(i + 1) % len(c)]] - cum[c[i]]) % total or total for i in range(len(c))])
