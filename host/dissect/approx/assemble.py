@@ -11,6 +11,7 @@ import numpy as np
 from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
+from host.dissect.approx.model import theta_index
 from host.dissect.approx.optimize import _apply, _unpack, form_rows
 
 
@@ -29,7 +30,7 @@ def _beta_edges(problem, node, T, x, b, alpha):
     row = np.array([r for r, _ in rows], int)
     sign = np.array([s for _, s in rows])
     mir = np.full(len(row), form[1], bool)
-    coef = np.array(list(form[2]) + [0] * (T["n_ang"] - problem["K"]), float)
+    coef = np.array(list(form[2]) + [0] * (T["n_ang"] - problem["n_theta"]), float)
     C = np.tile(coef, (len(row), 1))
     bvec, _ = _apply(E, ang, row, sign, mir, C)
     return bvec
@@ -58,9 +59,9 @@ def place(problem, node, T, x, target_points, h):
     K = len(node["pieces"])
     ivs = problem["intervals"]
     placements = []
-    for alpha in (0, 1):
-        theta = [0.0 if alpha == 0 else float(ang[k]) for k in range(K)]
-        mir = [alpha == 1 and node["flips"][k] for k in range(K)]
+    for alpha in range(problem["A"]):
+        theta = [0.0 if alpha == 0 else float(ang[theta_index(K, k, alpha)]) for k in range(K)]
+        mir = [alpha >= 1 and node["flips"][k] for k in range(K)]
 
         def X(k, p):
             q = np.array(p, float)
@@ -110,7 +111,7 @@ def place(problem, node, T, x, target_points, h):
         c = np.array(Polygon(verts).centroid.coords[0]) if len(verts) >= 3 and Polygon(verts).area > 0 else verts.mean(0)
         pieces.append({"local": verts - c, "centroid": c})
     arrangements = []
-    for alpha in (0, 1):
+    for alpha in range(problem["A"]):
         pl = []
         for k in range(K):
             P = placements[alpha][k]

@@ -1,11 +1,11 @@
-"""`kerf dissect approx A B --pieces K -o OUT.json`: approximate dissection (Duncan et al. 2017)."""
+"""`kerf dissect approx A B [C …] --pieces K -o OUT.json`: approximate dissection (Duncan et al. 2017)."""
 import sys
 
 
 def register(subparsers):
     p = subparsers.add_parser("approx", help="approximate dissection of naturalistic shapes (Duncan et al.)",
                               description="Find K pieces whose arrangements approximate each input shape.")
-    p.add_argument("shapes", nargs="+", metavar="SHAPE", help="SVG, DXF or kerf.shape/1 JSON files")
+    p.add_argument("shapes", nargs="+", metavar="SHAPE", help="two or more SVG, DXF or kerf.shape/1 JSON files (one arrangement each)")
     p.add_argument("--pieces", "-k", type=int, required=True, metavar="K", help="number of pieces")
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="kerf.approx-dissection/1 output")
     p.add_argument("--seed", type=int, default=0)
@@ -62,8 +62,6 @@ def run(args):
         raise InputError(None, "--pieces", f"K must be at least 2, got {args.pieces}")
     if len(args.shapes) < 2:
         raise InputError(None, "SHAPE", "at least two shapes are needed")
-    if len(args.shapes) > 2:
-        raise InputError(None, "SHAPE", "more than two shapes: not implemented yet in approximate dissection")
     if args.workers < 1:
         raise InputError(None, "--workers", "must be at least 1")
     shapes = [read_shape(p) for p in args.shapes]

@@ -109,3 +109,71 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
                 s["outline"] = pts
             return shapes[0], shapes[1], local
     raise RuntimeError("could not construct a non-overlapping exact pair")
+
+
+def exact_triple(seed=0, size=60.0, amp=0.1, n_sub=16):
+    """(shapes, groups): three shapes with an exact 2-piece dissection, and its connection constraints.
+
+    Pieces P and Q are one triangle with wavy edges, Q's waves the reverse of P's (-f(1-s)),
+    so that Q turned by 180° fits flush onto P along any edge.  Arrangement α glues P and Q
+    along edge α: three different wavy parallelograms.  Edge e of both pieces forms one group
+    of four intervals (P's and Q's edge e on each shape but shape e), joined by two dissection
+    intervals adjacent in arrangement e (model.py); Q's edge is -Rev(R(θ)·) of P's.
+    groups: per group, members (shape, start point, end point, rev) along the shape's
+    counter-clockwise boundary, the first member the root; `groups_at` turns them into
+    segment intervals of resampled outlines."""
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        a, b, gam = size * rng.uniform(0.7, 1.0), size * rng.uniform(0.6, 0.9), rng.uniform(1.0, 1.9)
+        tri = _triangle(a, b, gam)
+        if min(np.linalg.norm(tri[i] - tri[(i + 1) % 3]) for i in range(3)) < 0.5 * size:
+            continue
+        prof_p = [_profile(rng, amp) for _ in range(3)]
+        prof_q = [(lambda f: (lambda s: -f(1 - s)))(f) for f in prof_p]
+        local = [_wavy_polygon(tri, prof_p, n_sub), _wavy_polygon(tri, prof_q, n_sub)]
+        shapes, ends, ok = [], [], True
+        for alpha in range(3):
+            m = _fit(tri[alpha], tri[(alpha + 1) % 3], tri[(alpha + 1) % 3], tri[alpha])
+            placed = [local[0], m(local[1])]
+            polys = [Polygon(p) for p in placed]
+            u = unary_union([p.buffer(1e-7) for p in polys]).buffer(-1e-7)
+            tot = sum(p.area for p in polys)
+            if not all(p.is_valid for p in polys) or u.geom_type != "Polygon" or abs(u.area - tot) > 1e-4 * tot:
+                ok = False
+                break
+            th = rng.uniform(0, 2 * math.pi)
+            Rm = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+            move = (lambda Rm, off: (lambda P: np.asarray(P) @ Rm.T + off))(Rm, np.array([2.5 * size * alpha, 0.0]))
+            out = move(np.array(u.exterior.coords[:-1]))
+            if not Polygon(out).exterior.is_ccw:
+                out = out[::-1]
+            shapes.append({"name": f"triple_{seed}_{'abc'[alpha]}", "outline": out, "holes": []})
+            verts = [[move(v) for v in tri], [move(m(v)) for v in tri]]
+            ends.append([[(verts[k][e], verts[k][(e + 1) % 3]) for e in range(3)] for k in range(2)])
+        if ok:
+            groups = []
+            for e in range(3):
+                members = []
+                for alpha in range(3):
+                    if alpha == e:
+                        continue
+                    for k in range(2):
+                        members.append((alpha, ends[alpha][k][e][0], ends[alpha][k][e][1], k == 1))
+                groups.append(members)
+            return shapes, groups
+    raise RuntimeError("could not construct a non-overlapping exact triple")
+
+
+def groups_at(points, groups):
+    """exact_triple's groups as model.py groups on resampled outlines `points` (per shape): each
+    member from the sample nearest its start point to the sample nearest its end point."""
+    out = []
+    for members in groups:
+        ms = []
+        for shape, p, q, rev in members:
+            pts = np.asarray(points[shape], float)
+            s = int(np.argmin(np.linalg.norm(pts - p, axis=1)))
+            t = int(np.argmin(np.linalg.norm(pts - q, axis=1)))
+            ms.append({"shape": shape, "start": s, "len": (t - s) % len(pts), "rev": rev, "mir": False})
+        out.append({"members": ms, "q": 0.0})
+    return out

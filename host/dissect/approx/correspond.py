@@ -280,3 +280,21 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         res.append(p)
     return res
 
+
+
+def groups_from_pairs(partition):
+    """Two-shape partitions ((sa, s, L), (sb, t, L), Q̄, mirror) as model.py's groups: the second
+    interval is -Rev(R(θ)·) of the first on the same shape, R(θ)· on the other (one more
+    reversal and a mirror when `mirror`)."""
+    out = []
+    for ia, ib, q, mirror in partition:
+        same = ia[0] == ib[0]
+        out.append({"members": [{"shape": ia[0], "start": ia[1], "len": ia[2], "rev": False, "mir": False},
+                                {"shape": ib[0], "start": ib[1], "len": ib[2], "rev": same != bool(mirror),
+                                 "mir": bool(mirror)}],
+                    "q": float(q)})
+    return out
+
+
+def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4):
+    raise NotImplementedError("automatic correspondences for three or more shapes are not implemented yet")

@@ -13,7 +13,7 @@ from shapely.geometry import Point, Polygon
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
-from host.dissect.approx.correspond import best_partitions, edge_vectors
+from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import tree_search
 from host.dissect.approx.shapes import CORNER_TURN_DEG, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
@@ -119,27 +119,32 @@ def _high_res_x(T_lo, x_lo, T_hi, r):
 def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, weights=None,
             segments=96, refine_factor=2, min_width=0.0, prune=True, partitions=4, lmin=None, lmax=None,
             node_limit=2_000_000, log=None, correspondences=None):
-    """correspondences: optional fixed partitions (lists of ((shape, start, len), (shape, start, len), Q̄, mirror)
-    in search-resolution segments) instead of the §5.1 search — for constructed pairs whose answer is known."""
+    """correspondences: optional fixed partitions in search-resolution segments instead of the §5.1
+    search — for constructed cases whose answer is known.  Two shapes: lists of pairs
+    ((shape, start, len), (shape, start, len), Q̄, mirror); more: lists of correspond.py groups.
+
+    Three or more shapes go through the same pipeline with one arrangement per shape (the
+    issue's item beyond the paper; model.py describes the groups that replace pairs)."""
     t0 = time.monotonic()
     deadline = t0 + time_limit
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
-    if len(shapes) != 2:
-        raise NotImplementedError("approximate dissection of more than two shapes is not implemented yet "
-                                  "(the connection constraints of three or more arrangements are trees, not chains)")
+    if len(shapes) < 2:
+        raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
     pts_lo, h, arcs = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
     lo, hi = interval_limits(counts, K, lmin, lmax)
     if correspondences is not None:
-        parts = correspondences
-    else:
+        parts = correspondences if len(shapes) > 2 else [groups_from_pairs(p) for p in correspondences]
+    elif len(shapes) == 2:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces;
         # fewer than that rarely cover a naturalistic boundary at the search resolution)
-        parts = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                node_limit=20000)
+        parts = [groups_from_pairs(p) for p in best_partitions(
+            edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions, node_limit=20000)]
+    else:
+        parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions)
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")

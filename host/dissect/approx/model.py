@@ -1,7 +1,7 @@
-"""The connectivity representation (§3) of two-arrangement dissections and the tree-search expansion (§5.2).
+"""The connectivity representation (§3) of A-arrangement dissections and the tree-search expansion (§5.2).
 
 Plain data:
-- a *problem* dict: shapes' edge vectors, input intervals, constraints (corresponding pairs);
+- a *problem* dict: shapes' edge vectors, input intervals, constraints (corresponding groups);
 - a *node* dict: pieces (cyclic tuples of dissection boundary-interval ids, in the piece's own
   counter-clockwise order = arrangement 0's), `flips` per piece (mirrored in arrangement 1),
   `betas` (constraint, piece) per dissection boundary interval, `conn[b][α]` its connection in
@@ -9,64 +9,122 @@ Plain data:
   geometry function in arrangement α, and `depth` (constraints placed).
 
 A *form* (rev, mir, coef) is the geometry function G_{α,β} = N(R(coef·θ) M_x^mir E_c) of §4,
-where N is -Rev when rev is set, θ are the pieces' rotation angles of arrangement 1 and
-E_c is the constraint's edge-vector sequence; it records the chain of rotations and
-reversals that the paper writes R(±θ_k1 … ±θ_kW, E_i) or -Rev(R(…, E_i)).
-Pieces are drawn in arrangement 0's frame (the paper: θ_k is the rotation from
-arrangement 1 to 2).  A flipped piece (`--allow-flip`) maps its arrangement-0 edges to
-arrangement 1 as -Rev(R(θ_k) M_x e): mirroring reverses its boundary's direction.
+where N is -Rev when rev is set, θ are the pieces' rotation angles and E_c is the constraint's
+edge-vector sequence; it records the chain of rotations and reversals that the paper writes
+R(±θ_k1 … ±θ_kW, E_i) or -Rev(R(…, E_i)).  Pieces are drawn in arrangement 0's frame; piece k
+turns by θ[(α-1)·K + k] into arrangement α ≥ 1 (two shapes: θ_k is the paper's rotation from
+arrangement 1 to 2).  A flipped piece (`--allow-flip`, two shapes only) maps its arrangement-0
+edges to arrangement 1 as -Rev(R(θ_k) M_x e): mirroring reverses its boundary's direction.
+
+More than two shapes (beyond the paper).  A connection constraint is a *group* of
+corresponding input intervals (one member is its root, whose edges are E_c; every other
+member m is N_m(R(θ̂) M_x^mir_m E_c) with its own rev/mir flags).  Every dissection
+boundary interval has one connection per arrangement, so a group's intervals β and its
+members form a graph in which each β has degree A and each member degree 1.  The expansion
+builds this graph as a tree: a cycle would tie the pieces' rotations by an equation
+(Σ±θ = 0 around it) that the forms cannot express, so cyclic groups are not generated.
+A tree has (A-2)·#β = #members - 2, and counting the slots of one arrangement gives
+#β ≡ #members on shape α (mod 2): with two shapes any chain length (the paper's chains),
+with three a group of one interval per shape (one β), or four intervals two on each of
+two shapes (two β), and so on; `group_beta_count` checks this.
 """
 from host.dissect.approx.topology import genus_zero
 
 
-def identity_form(K):
-    return (False, False, (0,) * K)
+def identity_form(n_theta):
+    return (False, False, (0,) * n_theta)
 
 
 def toggle_rev(f):
     return (not f[0], f[1], f[2])
 
 
-def to_other(f, k, flip, to_arr):
-    """The form of the same interval in the other arrangement, through piece k's transform."""
+def theta_index(K, k, alpha):
+    """Column of piece k's rotation into arrangement alpha ≥ 1."""
+    return (alpha - 1) * K + k
+
+
+def to_frame(f, k, flip, alpha, K):
+    """The form in arrangement 0 (the pieces' frame) of an interval of piece k whose form in alpha is f."""
+    if alpha == 0:
+        return f
+    return _through_piece(f, k, flip, alpha, K, -1)
+
+
+def from_frame(f, k, flip, alpha, K):
+    """The form in arrangement alpha of an interval of piece k whose arrangement-0 form is f."""
+    if alpha == 0:
+        return f
+    return _through_piece(f, k, flip, alpha, K, 1)
+
+
+def _through_piece(f, k, flip, alpha, K, sign):
     rev, mir, coef = f
+    i = theta_index(K, k, alpha)
     if flip:  # the flipped transform is an involution: θ_k - φ, mirror and reversal toggled
         c = [-x for x in coef]
-        c[k] += 1
+        c[i] += 1
         return (not rev, not mir, tuple(c))
     c = list(coef)
-    c[k] += 1 if to_arr == 1 else -1
+    c[i] += sign
     return (rev, mir, tuple(c))
 
 
-def make_problem(edges, partition, K, allow_flip=False, interval_limit_factor=4, max_chain=4):
-    """edges: list of 2 (n_a, 2) arrays; partition: pairs ((sa,s,L),(sb,t,L),Q̄,mirror).
+def group_beta_count(n_members, A):
+    """Dissection intervals of a tree-shaped group of n_members on A shapes; None when there is no
+    fixed count (two shapes: a chain of any length) and ValueError when no tree fits."""
+    if A == 2:
+        if n_members != 2:
+            raise ValueError(f"with two shapes a connection constraint pairs 2 intervals, not {n_members}")
+        return None
+    if n_members < 3 or (n_members - 2) % (A - 2):
+        raise ValueError(f"no tree of intervals connects {n_members} members on {A} shapes")
+    return (n_members - 2) // (A - 2)
+
+
+def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, max_chain=4):
+    """edges: list of A (n_a, 2) arrays; groups: correspond.py groups
+    {"members": [{"shape", "start", "len", "rev", "mir"}, …], "q": Q̄} (the first member is the root).
 
     S = interval_limit_factor × M is the paper's boundary-interval limit.  `max_chain` caps
     the intervals of one connection constraint (the paper's Fig. 8 shows four): without it
     one node's children grow exponentially with S, and longer chains only add thin
     zig-zag pieces; None lifts the cap to S."""
+    A = len(edges)
+    if allow_flip and A > 2:
+        raise NotImplementedError("--allow-flip with more than two shapes is not implemented "
+                                  "(a flip would need one mirror flag per piece and arrangement)")
     intervals, constraints = [], []
-    for c, (ia, ib, q, mirror) in enumerate(partition):
-        intervals.append({"shape": ia[0], "start": ia[1], "len": ia[2], "constraint": c})
-        intervals.append({"shape": ib[0], "start": ib[1], "len": ib[2], "constraint": c})
-        constraints.append({"I": 2 * c, "J": 2 * c + 1, "len": ia[2], "mirror": bool(mirror),
-                            "same": ia[0] == ib[0], "q": float(q)})
+    for c, g in enumerate(groups):
+        members = g["members"]
+        counts = [sum(1 for m in members if m["shape"] == a) for a in range(A)]
+        n_beta = group_beta_count(len(members), A)
+        if n_beta is not None and any((n_beta - n) % 2 for n in counts):
+            raise ValueError(f"group {c}: {counts} intervals per shape cannot be joined by {n_beta} pieces' intervals")
+        if len({m["len"] for m in members}) != 1:
+            raise ValueError(f"group {c}: members of different lengths")
+        ids = []
+        for m in members:
+            ids.append(len(intervals))
+            intervals.append({"shape": m["shape"], "start": m["start"], "len": m["len"], "constraint": c,
+                              "rev": bool(m["rev"]), "mir": bool(m["mir"])})
+        constraints.append({"members": ids, "I": ids[0], "len": members[0]["len"], "q": float(g["q"]),
+                            "n_beta": n_beta})
     outer = []
-    for a in range(len(edges)):
+    for a in range(A):
         ids = [i for i, iv in enumerate(intervals) if iv["shape"] == a]
         outer.append(sorted(ids, key=lambda i: intervals[i]["start"]))
     M = len(constraints)
     order = constraint_order(intervals, constraints, outer)
     return {"edges": edges, "intervals": intervals, "constraints": constraints, "outer": outer, "K": K,
-            "M": M, "order": order, "allow_flip": allow_flip, "S": interval_limit_factor * M,
-            "max_chain": max_chain or interval_limit_factor * M}
+            "A": A, "n_theta": K * (A - 1), "M": M, "order": order, "allow_flip": allow_flip,
+            "S": interval_limit_factor * M, "max_chain": max_chain or interval_limit_factor * M}
 
 
 def constraint_order(intervals, constraints, outer):
     """Constraints in the order their first interval appears along shape 0's boundary, longest
     first as the starting point, so consecutive constraints share pieces early (tighter bounds)."""
-    seq = outer[0] + [i for i in outer[1] if i not in outer[0]]
+    seq = [i for ids in outer for i in ids]
     longest = max(range(len(seq)), key=lambda p: intervals[seq[p]]["len"])
     seq = seq[longest:] + seq[:longest] if longest < len(outer[0]) else seq
     order = []
@@ -87,7 +145,7 @@ def _arrangement_faces(problem, node, alpha, complete):
     nd = 0
     for k, plist in enumerate(node["pieces"]):
         order = list(plist)
-        if alpha == 1 and node["flips"][k]:
+        if alpha >= 1 and node["flips"][k]:
             order = order[::-1]
         face = []
         for b in order:
@@ -117,7 +175,8 @@ def _arrangement_faces(problem, node, alpha, complete):
 
 
 def topology_ok(problem, node, complete=False):
-    return all(genus_zero(*_arrangement_faces(problem, node, a, complete), complete=complete) for a in (0, 1))
+    return all(genus_zero(*_arrangement_faces(problem, node, a, complete), complete=complete)
+               for a in range(problem["A"]))
 
 
 def is_complete(problem, node):
@@ -125,14 +184,15 @@ def is_complete(problem, node):
 
 
 def complete_ok(problem, node):
-    """A leaf is a dissection when all K pieces exist, each with ≥ 2 intervals, and both arrangements are spheres."""
+    """A leaf is a dissection when all K pieces exist, each with ≥ 2 intervals, and every arrangement is a sphere."""
     if len(node["pieces"]) != problem["K"] or any(len(p) < 2 for p in node["pieces"]):
         return False
     return topology_ok(problem, node, complete=True)
 
 
-def _insert(node, k, gap, flip_new, c, conn, form_first, first_arr):
-    """A copy of node with a new interval of constraint c inserted into piece k after position gap."""
+def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):
+    """A copy of node with a new interval of constraint c inserted into piece k after position gap;
+    its form is form_known in arrangement known_arr, and follows in the others through piece k."""
     pieces = list(node["pieces"])
     flips = list(node["flips"])
     b = len(node["betas"])
@@ -143,16 +203,15 @@ def _insert(node, k, gap, flip_new, c, conn, form_first, first_arr):
         p = list(pieces[k])
         p.insert(gap + 1, b)
         pieces[k] = tuple(p)
-    f_other = to_other(form_first, k, flips[k], 1 - first_arr)
-    forms = [None, None]
-    forms[first_arr] = form_first
-    forms[1 - first_arr] = f_other
+    K = problem["K"]
+    f0 = to_frame(form_known, k, flips[k], known_arr, K)
+    forms = tuple(form_known if a == known_arr else from_frame(f0, k, flips[k], a, K) for a in range(problem["A"]))
     new = dict(node)
     new["pieces"] = tuple(pieces)
     new["flips"] = tuple(flips)
     new["betas"] = node["betas"] + ((c, k),)
     new["conn"] = node["conn"] + (conn,)
-    new["form"] = node["form"] + (tuple(forms),)
+    new["form"] = node["form"] + (forms,)
     return new, b
 
 
@@ -179,52 +238,70 @@ def _placements(problem, node, forbid_piece):
     return out
 
 
-def children(problem, node):
-    """All children of node: every topologically valid way to insert the chain of dissection
-    boundary intervals of the next connection constraint (§5.2, Fig. 14a).
+def _later_need(problem, depth):
+    """Dissection intervals the constraints after `depth` need at least."""
+    return sum(problem["constraints"][c]["n_beta"] or 1 for c in problem["order"][depth + 1:])
 
-    The chain starts with the interval reconstructing I (external in I's arrangement), each
-    next one is adjacent to the previous in alternating arrangements, and the last is external
-    in the remaining arrangement reconstructing Ĩ."""
+
+def children(problem, node):
+    """All children of node: every topologically valid way to insert the dissection boundary
+    intervals of the next connection constraint (§5.2, Fig. 14a).
+
+    The first interval reconstructs the group's root (external in its arrangement); then the
+    open slots (interval, arrangement) are filled one at a time, oldest first: external to a
+    member of that shape not yet reconstructed whose rev/mir flags the interval's form has, or
+    adjacent to a new interval (which brings its own open slots).  Two shapes: a chain that
+    alternates arrangements and ends external to Ĩ, as in the paper."""
     c = problem["order"][node["depth"]]
     con = problem["constraints"][c]
-    I, J = con["I"], con["J"]
-    a = problem["intervals"][I]["shape"]
-    b_shape = problem["intervals"][J]["shape"]
-    K = problem["K"]
+    ivs = problem["intervals"]
+    root = con["I"]
+    a = ivs[root]["shape"]
+    A = problem["A"]
     budget = problem["S"] - len(node["betas"])
-    remaining = problem["M"] - node["depth"] - 1  # every later constraint needs ≥ 1 interval
+    room = budget - _later_need(problem, node["depth"])
+    cap = con["n_beta"] or min(room, problem["max_chain"])
     out = []
 
-    def extend(cur, prev_b, free_arr, form_free, length):
-        # option: terminate the chain at prev_b (external in free_arr reconstructing J)
-        if free_arr == b_shape and form_free[1] == con["mirror"]:
-            done = dict(cur)
-            _set_conn(done, prev_b, free_arr, ("e", J))
-            if topology_ok(problem, done):
-                done["depth"] = cur["depth"] + 1
-                out.append(done)
-        if length >= min(budget - remaining, problem["max_chain"]):
+    def close(cur, b, alpha, value):
+        nxt = dict(cur)
+        _set_conn(nxt, b, alpha, value)
+        return nxt
+
+    def grow(cur, slots, todo, n_beta):
+        if not slots:
+            if not todo:
+                cur["depth"] = node["depth"] + 1
+                out.append(cur)
             return
-        prev_piece = cur["betas"][prev_b][1]
-        f_new = toggle_rev(form_free)
-        for k, g, flip in _placements(problem, cur, prev_piece):
-            conn = [None, None]
-            conn[free_arr] = ("a", prev_b)
-            nxt, nb = _insert(cur, k, g, flip, c, tuple(conn), f_new, free_arr)
-            _set_conn(nxt, prev_b, free_arr, ("a", nb))
+        if len(todo) - len(slots) != (A - 2) * (cap - n_beta):
+            return  # with A ≥ 3 the group's interval count is fixed: these slots cannot all be closed
+        (b, alpha), rest = slots[0], slots[1:]
+        f = cur["form"][b][alpha]
+        for m in todo:
+            iv = ivs[m]
+            if iv["shape"] == alpha and (iv["rev"], iv["mir"]) == f[:2]:
+                done = close(cur, b, alpha, ("e", m))
+                if topology_ok(problem, done):
+                    grow(done, rest, [x for x in todo if x != m], n_beta)
+        if n_beta >= cap:
+            return
+        for k, g, flip in _placements(problem, cur, cur["betas"][b][1]):
+            conn = [None] * A
+            conn[alpha] = ("a", b)
+            nxt, nb = _insert(problem, cur, k, g, flip, c, tuple(conn), toggle_rev(f), alpha)
+            _set_conn(nxt, b, alpha, ("a", nb))
             if not topology_ok(problem, nxt):
                 continue
-            other = 1 - free_arr
-            extend(nxt, nb, other, nxt["form"][nb][other], length + 1)
+            grow(nxt, rest + [(nb, x) for x in range(A) if x != alpha], todo, n_beta + 1)
 
-    if budget - remaining < 1:
+    if room < (con["n_beta"] or 1):
         return out
     for k, g, flip in _placements(problem, node, None):
-        conn = [None, None]
-        conn[a] = ("e", I)
-        first, b0 = _insert(node, k, g, flip, c, tuple(conn), identity_form(K), a)
+        conn = [None] * A
+        conn[a] = ("e", root)
+        first, b0 = _insert(problem, node, k, g, flip, c, tuple(conn), identity_form(problem["n_theta"]), a)
         if not topology_ok(problem, first):
             continue
-        extend(first, b0, 1 - a, first["form"][b0][1 - a], 1)
+        grow(first, [(b0, x) for x in range(A) if x != a], [m for m in con["members"] if m != root], 1)
     return out

@@ -34,7 +34,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
     edges: per-shape target edge arrays at that resolution (default: the problem's).
     Returns a dict of arrays describing the optimisation problem."""
     edges = problem["edges"] if edges is None else edges
-    K = problem["K"]
+    n_theta = problem["n_theta"]
     cons = problem["constraints"]
     ivs = problem["intervals"]
     offs, off = [], 0
@@ -43,13 +43,14 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
         off += con["len"] * scale
     nE = off
     placed = {problem["order"][d] for d in range(node["depth"])}
-    unplaced = [c for c in range(len(cons)) if c not in placed] if partial else []
-    ang_of_free = {c: K + i for i, c in enumerate(unplaced)}
-    n_ang = K + len(unplaced)
+    # eq. 4's G̃: every member of an unplaced group but its root gets a free angle θ̂
+    free = [(c, m) for c in range(len(cons)) if c not in placed for m in cons[c]["members"][1:]] if partial else []
+    ang_of_free = {m: n_theta + i for i, (_, m) in enumerate(free)}
+    unplaced = {c for c, _ in free}
+    n_ang = n_theta + len(free)
     ext = {}  # (alpha, interval) -> form
-    for bi, (c, k) in enumerate(node["betas"]):
-        for alpha in (0, 1):
-            cn = node["conn"][bi][alpha]
+    for bi in range(len(node["betas"])):
+        for alpha, cn in enumerate(node["conn"][bi]):
             if cn is not None and cn[0] == "e":
                 ext[(alpha, cn[1])] = node["form"][bi][alpha]
     rows, signs, mirs, coefs, targets, wts, alphas = [], [], [], [], [], [], []
@@ -58,16 +59,14 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
         L = iv["len"] * scale
         if c in placed:
             form = ext[(alpha, iv_id)]
-            coef = list(form[2]) + [0] * (n_ang - K)
-        elif c in ang_of_free:
-            con = cons[c]
-            if iv_id == con["I"]:
+            coef = list(form[2]) + [0] * (n_ang - n_theta)
+        elif c in unplaced:
+            coef = [0] * n_ang
+            if iv_id == cons[c]["I"]:
                 form = (False, False, ())
-                coef = [0] * n_ang
-            else:  # eq. 4's G̃: -Rev(R(θ̂)E) on the same shape, R(θ̂)E otherwise (mirrored: one more reversal)
-                form = (con["same"] != con["mirror"], con["mirror"], ())
-                coef = [0] * n_ang
-                coef[ang_of_free[c]] = 1
+            else:  # N_m(R(θ̂) M^mir E): the member's flags (two shapes: -Rev on the same shape)
+                form = (iv["rev"], iv["mir"], ())
+                coef[ang_of_free[iv_id]] = 1
         else:
             continue
         n_a = len(edges[alpha])
@@ -88,7 +87,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
                 crow.append(j)
                 csign.append(s)
                 cmir.append(form[1])
-                ccoef.append(list(form[2]) + [0] * (n_ang - K))
+                ccoef.append(list(form[2]) + [0] * (n_ang - n_theta))
                 cpiece.append(k)
     gaps = []
     if partial and node["depth"] < problem["M"]:
@@ -101,7 +100,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
             "crow": np.array(crow, int), "csign": np.array(csign), "cmir": np.array(cmir, bool),
             "cC": np.array(ccoef, float).reshape(len(crow), n_ang), "cpiece": np.array(cpiece, int),
             "pieces": [k for k in range(len(node["pieces"]))], "gaps": np.array(gaps, int),
-            "free_angles": unplaced}
+            "free_angles": free}
 
 
 def _apply(E, ang, row, sign, mir, C):
