@@ -10,6 +10,7 @@ The minimum over θ is closed-form with complex numbers:
 min_θ Σ|a - e^{iθ}b|² = Σ|a|² + Σ|b|² - 2|Σ a·conj(b)|.
 """
 import heapq
+import itertools
 import math
 
 import numpy as np
@@ -296,5 +297,188 @@ def groups_from_pairs(partition):
     return out
 
 
-def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4):
-    raise NotImplementedError("automatic correspondences for three or more shapes are not implemented yet")
+def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
+    """Candidate members for groups of three or more shapes: for every interval X = (shape, start, L)
+    and every (shape', rev), the best intervals Y with min_θ ||X - N(R(θ)Y)|| (N = -Rev when rev)
+    normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
+    interval slid by ≤ `suppress` segments) dropped.  Unlike two shapes, a member on another
+    shape can be reversed (it is external to a dissection interval adjacent to the root's).
+    Returns {(sa, s, L): {(sb, rev): [(Q̄, t), …]}}."""
+    z = [e[:, 0] + 1j * e[:, 1] for e in edges]
+    n = [len(e) for e in edges]
+    out = {}
+    for L in range(lmin, lmax + 1):
+        sq = [_window_sum(np.abs(zz) ** 2, L) for zz in z]
+        for sa in range(len(z)):
+            for sb in range(len(z)):
+                for rev in (False, True):
+                    if sa == sb and not rev:
+                        continue  # a same-shape member is always reversed (it faces the root)
+                    C = _cross_sums(z[sa], z[sb], L, reverse=rev)
+                    Q = np.sqrt(np.maximum(sq[sa][:, None] + sq[sb][None, :] - 2 * np.abs(C), 0))
+                    rel = Q / (h * np.sqrt(2 * L))
+                    for s_ in range(n[sa]):
+                        picked = []
+                        for t in np.argsort(Q[s_]):
+                            t = int(t)
+                            if rel[s_, t] > cutoff or len(picked) >= per_form:
+                                break
+                            if sa == sb and _overlaps(sa, s_, L, sb, t, L, n[sa]):
+                                continue
+                            if any(min((t - u) % n[sb], (u - t) % n[sb]) <= suppress for _, u in picked):
+                                continue
+                            picked.append((float(Q[s_, t]), t))
+                        if picked:
+                            out.setdefault((sa, s_, L), {})[(sb, rev)] = picked
+    return out
+
+
+def group_options(cands, root, A):
+    """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members).
+
+    The tree-shaped groups (model.py) with one or two dissection intervals: one β external
+    in every arrangement (one member per shape, none reversed), or two β's adjacent in one
+    arrangement e and external in all others (two members on every shape but e: one the
+    root's β reconstructs, one reversed).  Longer trees are not generated."""
+    sa, s, L = root
+    cand = cands.get(root, {})
+    others = [a for a in range(A) if a != sa]
+    out = []
+    root_m = (sa, s, L, False)
+    lists = [cand.get((a, False), []) for a in others]
+    for combo in itertools.product(*lists):
+        out.append((sum(q for q, _ in combo), [root_m] + [(a, t, L, False) for a, (_, t) in zip(others, combo)]))
+    for e in others:
+        rest = [a for a in others if a != e]
+        lists = [cand.get((sa, True), [])]
+        for a in rest:
+            lists += [cand.get((a, False), []), cand.get((a, True), [])]
+        for combo in itertools.product(*lists):
+            ms = [root_m, (sa, combo[0][1], L, True)]
+            for j, a in enumerate(rest):
+                ms += [(a, combo[1 + 2 * j][1], L, False), (a, combo[2 + 2 * j][1], L, True)]
+            out.append((sum(q for q, _ in combo), ms))
+    out.sort(key=lambda o: o[0])
+    return out
+
+
+def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, node_limit=20000,
+                          group_cost=0.05, max_options=12):
+    """Partitions of all boundaries of three or more shapes into corresponding groups minimising
+    Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
+
+    The same branch and bound as best_partitions: extend the first uncovered segment (shape 0
+    from its origin, then the other shapes after a covered segment), try the intervals there as
+    roots of their cheapest `max_options` groups.  `group_cost` (units of h, per member but the
+    root) breaks the ties of straight boundaries towards fewer groups.  Returns up to `keep`
+    partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
+    "mir"}], "q": cost}."""
+    A = len(edges)
+    n = [len(e) for e in edges]
+    cands = form_candidates(edges, lmin, lmax, h, cutoff)
+    covered = [0] * A  # bit masks of covered segments per shape
+    best, chosen = [], []
+    state = {"nodes": 0, "limit": node_limit, "found": 0}
+
+    def worst():
+        return -best[0][0] if len(best) >= keep else np.inf
+
+    def mask(a, t, L):
+        m = ((1 << L) - 1) << t
+        return (m | (m >> n[a])) & ((1 << n[a]) - 1)
+
+    def gaps_ok(a):
+        cv = [(covered[a] >> i) & 1 for i in range(n[a])]
+        if all(cv) or not any(cv):
+            return True
+        start, run = cv.index(1), 0
+        for i in range(1, n[a] + 1):
+            if cv[(start + i) % n[a]]:
+                if 0 < run < lmin:
+                    return False
+                run = 0
+            else:
+                run += 1
+        return True
+
+    def next_start(origin0):
+        for a in range(A):
+            cv = covered[a]
+            if cv == (1 << n[a]) - 1:
+                continue
+            if a == 0:
+                anchor = origin0
+            elif cv:
+                anchor = (cv & -cv).bit_length() - 1
+            else:
+                return a, None
+            for i in range(n[a]):
+                if not (cv >> ((anchor + i) % n[a])) & 1:
+                    return a, (anchor + i) % n[a]
+        return None, None
+
+    cache = {}
+
+    def options(a, s, L):
+        """The root's cheapest groups whose members do not overlap, with their masks per shape."""
+        if (a, s, L) not in cache:
+            opts = []
+            for q, ms in group_options(cands, (a, s, L), A)[:max_options]:
+                masks = [0] * A
+                ok = True
+                for x, t, L_, _ in ms:
+                    m = mask(x, t, L_)
+                    ok = ok and not masks[x] & m
+                    masks[x] |= m
+                if ok:
+                    opts.append((q + group_cost * h * (len(ms) - 1), ms, masks))
+            cache[(a, s, L)] = opts
+        return cache[(a, s, L)]
+
+    def rec(cost, origin0):
+        state["nodes"] += 1
+        if state["nodes"] > state["limit"]:
+            return
+        a, p = next_start(origin0)
+        if a is None:
+            state["found"] += 1
+            heapq.heappush(best, (-cost, state["found"], list(chosen)))
+            if len(best) > keep:
+                heapq.heappop(best)
+            return
+        if len(chosen) >= max_groups:
+            return
+        starts = [(-o) % n[a] for o in range(lmax)] if p is None else [p]
+        for s in starts:
+            opts = []
+            for L in range(lmin, lmax + 1):
+                if not covered[a] & mask(a, s, L):
+                    opts += options(a, s, L)
+            opts.sort(key=lambda o: o[0] / (len(o[1]) * o[1][0][2]))  # cheapest per covered segment first
+            for q, ms, masks in opts:
+                if cost + q >= worst() or any(covered[x] & masks[x] for x in range(A)):
+                    continue
+                for x in range(A):
+                    covered[x] |= masks[x]
+                if all(gaps_ok(x) for x in range(A) if masks[x]):
+                    chosen.append((q, ms))
+                    rec(cost + q, origin0)
+                    chosen.pop()
+                for x in range(A):
+                    covered[x] &= ~masks[x]
+                if state["nodes"] > state["limit"]:
+                    return
+
+    share = max(1, node_limit // lmax)
+    for o in range(0, -lmax, -1):
+        state["nodes"], state["limit"] = 0, share
+        rec(0.0, o % n[0])
+    seen, res = set(), []
+    for c, _, part in sorted(((-c, i, p) for c, i, p in best), key=lambda r: (r[0], r[1])):
+        key = frozenset(frozenset(m[:3] for m in ms) for _, ms in part)
+        if key in seen:
+            continue
+        seen.add(key)
+        res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": False} for x, t, L, r in ms],
+                     "q": q} for q, ms in part])
+    return res

@@ -310,6 +310,15 @@ def initial_x(T, angles=None, E=None):
         tz = T["target"][sel, 0] + 1j * T["target"][sel, 1]
         vz = v[:, 0] + 1j * v[:, 1]
         x[iA + col] = float(np.angle(np.sum(tz * np.conj(vz))))
+    # potential intervals p̂ share each open piece's closure residual: a feasible start, without
+    # which SLSQP's first steps can leave the basin and a pruning test stop far above the bound
+    if len(T["gaps"]):
+        Ex, ang, _, _ = _unpack(x, T)
+        b, _ = _apply(Ex, ang, T["crow"], T["csign"], T["cmir"], T["cC"])
+        res = np.zeros((int(max(T["cpiece"].max(initial=-1), T["gaps"].max())) + 1, 2))
+        np.add.at(res, T["cpiece"], b)
+        share = np.bincount(T["gaps"], minlength=len(res))
+        x[iG:it] = (-res[T["gaps"]] / share[T["gaps"]][:, None]).ravel()
     return x
 
 
