@@ -144,7 +144,7 @@ def exact_triple(seed=0, size=60.0, amp=0.1, n_sub=16):
             th = rng.uniform(0, 2 * math.pi)
             Rm = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
             move = (lambda Rm, off: (lambda P: np.asarray(P) @ Rm.T + off))(Rm, np.array([2.5 * size * alpha, 0.0]))
-            out = move(np.array(u.exterior.coords[:-1]))
+            out = move(np.array(u.simplify(1e-6).exterior.coords[:-1]))  # without the buffers' near-duplicate points
             if not Polygon(out).exterior.is_ccw:
                 out = out[::-1]
             shapes.append({"name": f"triple_{seed}_{'abc'[alpha]}", "outline": out, "holes": []})

@@ -1,0 +1,136 @@
+"""Three or more shapes: connection constraints as groups, and a constructed exact triple.
+
+`exact_triple(0)` is two wavy triangles glued along each of their three edges in turn: an
+exact 2-piece dissection of three different shapes whose groups (four intervals each) are
+known, so the search, the geometry, the placements and the document of three arrangements
+are checked against a right answer, with the groups given and found by §5.1 for groups."""
+import itertools
+import json
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+from shapely.ops import unary_union
+
+from host.dissect.approx import model
+from host.dissect.approx.construct import exact_triple, groups_at
+from host.dissect.approx.dissect import discretise, dissect
+from host.dissect.approx.output import write_outputs
+from host.errors import InputError
+
+SEGMENTS = 72
+
+
+def _placed(local, pl):
+    q = np.asarray(local, float) * ([-1.0, 1.0] if pl["mirrored"] else [1.0, 1.0])
+    a = np.radians(pl["angle_deg"])
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    return Polygon(q @ R.T + pl["offset"])
+
+
+def _check_document(doc, shapes):
+    """Every arrangement uses every piece once, without overlaps, and its union matches its target."""
+    assert len(doc["arrangements"]) == len(shapes) == len(doc["targets"])
+    local = {p["id"]: p["outline"] for p in doc["pieces"]}
+    for arr, shape in zip(doc["arrangements"], shapes):
+        assert sorted(p["piece"] for p in arr["placements"]) == sorted(local)
+        polys = [_placed(local[p["piece"]], p) for p in arr["placements"]]
+        tgt = Polygon(shape["outline"])
+        for a, b in itertools.combinations(polys, 2):
+            assert a.intersection(b).area < 0.01 * tgt.area
+        union = unary_union(polys)
+        assert union.intersection(tgt).area / union.union(tgt).area >= 0.97
+
+
+@pytest.fixture(scope="module")
+def triple():
+    return exact_triple(0)
+
+
+def test_exact_triple_with_known_groups(triple, tmp_path):
+    shapes, groups = triple
+    pts, _, _ = discretise(shapes, SEGMENTS)
+    doc = dissect(shapes, 2, segments=SEGMENTS, correspondences=[groups_at(pts, groups)], time_limit=120, seed=0)
+    st = doc["stats"]
+    assert len(st["iou"]) == 3 and all(v >= 0.97 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 1.0
+    assert st["boundary_intervals"] == 6  # two dissection intervals per group of four
+    _check_document(doc, shapes)
+    out = tmp_path / "t.json"
+    write_outputs(doc, out, pieces_out=tmp_path / "t.pieces.json")
+    assert len(json.loads(out.read_text())["arrangements"]) == 3
+    svg = out.with_suffix(".svg").read_text()
+    assert all(s["name"] in svg for s in shapes)  # one titled panel per arrangement
+
+
+def test_whole_pipeline_finds_the_triple_through_the_cli(triple, run_kerf, tmp_path):
+    shapes, _ = triple
+    paths = []
+    for s in shapes:
+        p = tmp_path / f"{s['name']}.json"
+        p.write_text(json.dumps({"format": "kerf.shape/1", "name": s["name"],
+                                 "outline": np.asarray(s["outline"]).tolist(), "holes": []}))
+        paths.append(p)
+    out = tmp_path / "d.json"
+    r = run_kerf("dissect", "approx", *paths, "--pieces", "2", "--segments", str(SEGMENTS), "--time-limit", "120",
+                 "-o", out)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert all(v >= 0.97 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    _check_document(doc, shapes)
+
+
+def test_one_shape_is_bad_input(triple, run_kerf, tmp_path):
+    shapes, _ = triple
+    p = tmp_path / "one.json"
+    p.write_text(json.dumps({"format": "kerf.shape/1", "name": "one",
+                             "outline": np.asarray(shapes[0]["outline"]).tolist(), "holes": []}))
+    r = run_kerf("dissect", "approx", p, "--pieces", "2", "-o", tmp_path / "o.json")
+    assert r.returncode == 2
+    assert "at least two shapes" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    with pytest.raises(InputError, match="at least two shapes"):
+        dissect(shapes[:1], 2)
+
+
+def _member(shape, start, L=3, rev=False):
+    return {"shape": shape, "start": start, "len": L, "rev": rev, "mir": False}
+
+
+def test_group_sizes_follow_the_slot_count():
+    assert model.group_beta_count(3, 3) == 1  # one interval per shape: one β external everywhere
+    assert model.group_beta_count(4, 3) == 2
+    assert model.group_beta_count(4, 4) == 1
+    assert model.group_beta_count(2, 2) is None  # two shapes: chains of any length
+    with pytest.raises(ValueError):
+        model.group_beta_count(2, 3)  # a pair cannot close a tree of three-slot intervals
+    edges = [np.tile([[1.0, 0.0]], (12, 1))] * 3
+    with pytest.raises(ValueError, match="per shape"):  # 4 members, two β's, but odd counts on shapes 0 and 1
+        model.make_problem(edges, [{"members": [_member(0, 0), _member(1, 0), _member(2, 0), _member(2, 6, rev=True)],
+                                    "q": 0.0}], 2)
+    with pytest.raises(NotImplementedError, match="allow-flip"):
+        model.make_problem(edges, [{"members": [_member(0, 0), _member(1, 0), _member(2, 0)], "q": 0.0}], 2,
+                           allow_flip=True)
+
+
+def test_expansion_fills_every_slot_of_a_group():
+    edges = [np.tile([[1.0, 0.0]], (12, 1))] * 3
+    one_each = {"members": [_member(0, 0), _member(1, 0), _member(2, 0)], "q": 0.0}
+    pr = model.make_problem(edges, [one_each], 2)
+    kids = model.children(pr, model.root_node(pr))
+    assert kids and all(len(n["betas"]) == 1 for n in kids)
+    assert all(n["conn"][0] == (("e", 0), ("e", 1), ("e", 2)) for n in kids)
+    # two on shapes 0 and 1: two β's, adjacent in arrangement 2, each external on shapes 0 and 1
+    # (shape 2's boundary has intervals of a second group, expanded after this one)
+    pairwise = {"members": [_member(0, 0), _member(0, 6, rev=True), _member(1, 0), _member(1, 6, rev=True)], "q": 0.0}
+    pr = model.make_problem(edges, [pairwise, {"members": [_member(0, 3), _member(1, 3), _member(2, 3)], "q": 0.0}], 2)
+    assert pr["order"][0] == 0
+    kids = model.children(pr, model.root_node(pr))
+    assert kids
+    for n in kids:
+        assert len(n["betas"]) == 2 and n["conn"][0][2] == ("a", 1) and n["conn"][1][2] == ("a", 0)
+        ext = sorted(c[1] for b in n["conn"] for c in b[:2])
+        assert ext == [0, 1, 2, 3]  # every member reconstructed once, by a form with its flags
+        for b, conns in enumerate(n["conn"]):
+            for alpha in (0, 1):
+                iv = pr["intervals"][conns[alpha][1]]
+                assert n["form"][b][alpha][:2] == (iv["rev"], iv["mir"])
