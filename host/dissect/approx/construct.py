@@ -111,17 +111,23 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
     raise RuntimeError("could not construct a non-overlapping exact pair")
 
 
-def exact_triple(seed=0, size=60.0, amp=0.1, n_sub=16):
-    """(shapes, groups): three shapes with an exact 2-piece dissection, and its connection constraints.
+def exact_triple(seed=0, K=2, size=60.0, amp=0.1, n_sub=16):
+    """(shapes, groups): three shapes with an exact K-piece dissection (K in {2, 3}), and its
+    connection constraints.
 
     Pieces P and Q are one triangle with wavy edges, Q's waves the reverse of P's (-f(1-s)),
-    so that Q turned by 180° fits flush onto P along any edge.  Arrangement α glues P and Q
-    along edge α: three different wavy parallelograms.  Edge e of both pieces forms one group
-    of four intervals (P's and Q's edge e on each shape but shape e), joined by two dissection
-    intervals adjacent in arrangement e (model.py); Q's edge is -Rev(R(θ)·) of P's.
+    so that Q turned by 180° fits flush onto P along any edge; R (K = 3) is a copy of P.
+    Arrangement α glues P to Q along edge α and R to Q along edge α+2 (mod 3): three
+    different shapes (wavy parallelograms for K = 2, three quarters of a big triangle for
+    K = 3).  Edge e of all pieces forms one group: its members are the copies of edge e on
+    the boundary of each shape, reversed relative to P's for Q (model.py); with K = 2 two
+    dissection intervals adjacent in arrangement e join four members, with K = 3 a path of
+    three (P–Q in arrangement e, Q–R in e+1) joins five.
     groups: per group, members (shape, start point, end point, rev) along the shape's
     counter-clockwise boundary, the first member the root; `groups_at` turns them into
     segment intervals of resampled outlines."""
+    if K not in (2, 3):
+        raise ValueError(f"exact_triple makes 2 or 3 pieces, not {K}")
     rng = np.random.default_rng(seed)
     for _ in range(200):
         a, b, gam = size * rng.uniform(0.7, 1.0), size * rng.uniform(0.6, 0.9), rng.uniform(1.0, 1.9)
@@ -130,12 +136,20 @@ def exact_triple(seed=0, size=60.0, amp=0.1, n_sub=16):
             continue
         prof_p = [_profile(rng, amp) for _ in range(3)]
         prof_q = [(lambda f: (lambda s: -f(1 - s)))(f) for f in prof_p]
-        local = [_wavy_polygon(tri, prof_p, n_sub), _wavy_polygon(tri, prof_q, n_sub)]
-        shapes, ends, ok = [], [], True
+        local = [_wavy_polygon(tri, prof_p, n_sub), _wavy_polygon(tri, prof_q, n_sub)][:K]
+        if K == 3:
+            local.append(local[0])
+        shapes, outside, ok = [], [], True
         for alpha in range(3):
-            m = _fit(tri[alpha], tri[(alpha + 1) % 3], tri[(alpha + 1) % 3], tri[alpha])
-            placed = [local[0], m(local[1])]
-            polys = [Polygon(p) for p in placed]
+            # (piece, edge) glued to (piece, edge) in this arrangement: P–Q on α, Q–R on α+2
+            glue = [((0, alpha), (1, alpha))] + ([((1, (alpha + 2) % 3), (2, (alpha + 2) % 3))] if K == 3 else [])
+            verts = {0: list(tri)}
+            moves = {0: (lambda P: np.asarray(P))}
+            for (pa, ea), (pb, eb) in glue:
+                va = verts[pa]
+                moves[pb] = _fit(tri[eb], tri[(eb + 1) % 3], va[(ea + 1) % 3], va[ea])
+                verts[pb] = [moves[pb](v) for v in tri]
+            polys = [Polygon(moves[k](local[k])) for k in range(K)]
             u = unary_union([p.buffer(1e-7) for p in polys]).buffer(-1e-7)
             tot = sum(p.area for p in polys)
             if not all(p.is_valid for p in polys) or u.geom_type != "Polygon" or abs(u.area - tot) > 1e-4 * tot:
@@ -147,20 +161,15 @@ def exact_triple(seed=0, size=60.0, amp=0.1, n_sub=16):
             out = move(np.array(u.simplify(1e-6).exterior.coords[:-1]))  # without the buffers' near-duplicate points
             if not Polygon(out).exterior.is_ccw:
                 out = out[::-1]
-            shapes.append({"name": f"triple_{seed}_{'abc'[alpha]}", "outline": out, "holes": []})
-            verts = [[move(v) for v in tri], [move(m(v)) for v in tri]]
-            ends.append([[(verts[k][e], verts[k][(e + 1) % 3]) for e in range(3)] for k in range(2)])
+            shapes.append({"name": f"triple{K}_{seed}_{'abc'[alpha]}", "outline": out, "holes": []})
+            glued = {x for pair in glue for x in pair}
+            outside.append({(k, e): (move(verts[k][e]), move(verts[k][(e + 1) % 3]))
+                            for k in range(K) for e in range(3) if (k, e) not in glued})
         if ok:
-            groups = []
-            for e in range(3):
-                members = []
-                for alpha in range(3):
-                    if alpha == e:
-                        continue
-                    for k in range(2):
-                        members.append((alpha, ends[alpha][k][e][0], ends[alpha][k][e][1], k == 1))
-                groups.append(members)
-            return shapes, groups
+            groups = [[(alpha, *outside[alpha][(k, e)], k == 1) for alpha in range(3) for k in range(K)
+                       if (k, e) in outside[alpha]] for e in range(3)]
+            # the root first: a P edge (never reversed)
+            return shapes, [sorted(g, key=lambda m: m[3]) for g in groups]
     raise RuntimeError("could not construct a non-overlapping exact triple")
 
 

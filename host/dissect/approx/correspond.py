@@ -302,7 +302,8 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
     and every (shape', rev), the best intervals Y with min_θ ||X - N(R(θ)Y)|| (N = -Rev when rev)
     normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
     interval slid by ≤ `suppress` segments) dropped.  Unlike two shapes, a member on another
-    shape can be reversed (it is external to a dissection interval adjacent to the root's).
+    shape can be reversed (it is external to a dissection interval adjacent to the root's) and
+    one on the same shape need not be (two adjacencies away from the root's).
     Returns {(sa, s, L): {(sb, rev): [(Q̄, t), …]}}."""
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
     n = [len(e) for e in edges]
@@ -312,8 +313,6 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
         for sa in range(len(z)):
             for sb in range(len(z)):
                 for rev in (False, True):
-                    if sa == sb and not rev:
-                        continue  # a same-shape member is always reversed (it faces the root)
                     C = _cross_sums(z[sa], z[sb], L, reverse=rev)
                     Q = np.sqrt(np.maximum(sq[sa][:, None] + sq[sb][None, :] - 2 * np.abs(C), 0))
                     rel = Q / (h * np.sqrt(2 * L))
@@ -323,7 +322,7 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
                             t = int(t)
                             if rel[s_, t] > cutoff or len(picked) >= per_form:
                                 break
-                            if sa == sb and _overlaps(sa, s_, L, sb, t, L, n[sa]):
+                            if sa == sb and (s_ == t or _overlaps(sa, s_, L, sb, t, L, n[sa])):
                                 continue
                             if any(min((t - u) % n[sb], (u - t) % n[sb]) <= suppress for _, u in picked):
                                 continue
@@ -333,31 +332,45 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
     return out
 
 
-def group_options(cands, root, A):
-    """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members).
+def group_templates(A, max_beta=3):
+    """The members of tree-shaped groups (model.py) whose dissection intervals form a path
+    β_1 … β_n, n ≤ max_beta: β_i is adjacent to β_i+1 in arrangement x_i (x_i ≠ x_i+1, one
+    connection per arrangement) and external in all others, reversed when i is even.  Each
+    template is a sorted tuple of (shape, reversed) per member; paths cover every group of up
+    to three β's (a tree with four or more could branch, and is not generated)."""
+    out = set()
+    for n_beta in range(1, max_beta + 1):
+        for xs in itertools.product(range(A), repeat=n_beta - 1):
+            if any(a == b for a, b in zip(xs, xs[1:])):
+                continue
+            members = []
+            for i in range(n_beta):
+                used = {xs[j] for j in (i - 1, i) if 0 <= j < len(xs)}
+                members += [(a, i % 2 == 1) for a in range(A) if a not in used]
+            out.add(tuple(sorted(members)))
+    return sorted(out, key=lambda t: (len(t), t))
 
-    The tree-shaped groups (model.py) with one or two dissection intervals: one β external
-    in every arrangement (one member per shape, none reversed), or two β's adjacent in one
-    arrangement e and external in all others (two members on every shape but e: one the
-    root's β reconstructs, one reversed).  Longer trees are not generated."""
+
+def group_options(cands, root, templates):
+    """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members): each
+    template with the root in each of its members on shape sa, the others' reversal relative
+    to the root's, each filled from the root's best candidates of that (shape, reversal)."""
     sa, s, L = root
     cand = cands.get(root, {})
-    others = [a for a in range(A) if a != sa]
-    out = []
-    root_m = (sa, s, L, False)
-    lists = [cand.get((a, False), []) for a in others]
-    for combo in itertools.product(*lists):
-        out.append((sum(q for q, _ in combo), [root_m] + [(a, t, L, False) for a, (_, t) in zip(others, combo)]))
-    for e in others:
-        rest = [a for a in others if a != e]
-        lists = [cand.get((sa, True), [])]
-        for a in rest:
-            lists += [cand.get((a, False), []), cand.get((a, True), [])]
-        for combo in itertools.product(*lists):
-            ms = [root_m, (sa, combo[0][1], L, True)]
-            for j, a in enumerate(rest):
-                ms += [(a, combo[1 + 2 * j][1], L, False), (a, combo[2 + 2 * j][1], L, True)]
-            out.append((sum(q for q, _ in combo), ms))
+    out, seen = [], set()
+    for tpl in templates:
+        roles = {r for a, r in tpl if a == sa}
+        for root_rev in roles:
+            rest = list(tpl)
+            rest.remove((sa, root_rev))
+            rel = [(a, r != root_rev) for a, r in rest]
+            for combo in itertools.product(*[cand.get(k, []) for k in rel]):
+                ms = [(sa, s, L, False)] + [(a, t, L, r) for (a, r), (_, t) in zip(rel, combo)]
+                key = frozenset(m for m in ms)
+                if len(key) < len(ms) or key in seen:
+                    continue
+                seen.add(key)
+                out.append((sum(q for q, _ in combo), ms))
     out.sort(key=lambda o: o[0])
     return out
 
@@ -376,6 +389,7 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
     A = len(edges)
     n = [len(e) for e in edges]
     cands = form_candidates(edges, lmin, lmax, h, cutoff)
+    templates = group_templates(A)
     covered = [0] * A  # bit masks of covered segments per shape
     best, chosen = [], []
     state = {"nodes": 0, "limit": node_limit, "found": 0}
@@ -423,7 +437,7 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         """The root's cheapest groups whose members do not overlap, with their masks per shape."""
         if (a, s, L) not in cache:
             opts = []
-            for q, ms in group_options(cands, (a, s, L), A)[:max_options]:
+            for q, ms in group_options(cands, (a, s, L), templates)[:max_options]:
                 masks = [0] * A
                 ok = True
                 for x, t, L_, _ in ms:
