@@ -1,9 +1,9 @@
 """Three or more shapes: connection constraints as groups, and a constructed exact triple.
 
-`exact_triple(0)` is two wavy triangles glued along each of their three edges in turn: an
-exact 2-piece dissection of three different shapes whose groups (four intervals each) are
-known, so the search, the geometry, the placements and the document of three arrangements
-are checked against a right answer, with the groups given and found by §5.1 for groups."""
+`exact_triple(0, K)` glues wavy triangles along different edges in each arrangement: an
+exact K-piece dissection of three different shapes whose groups are known, so the search,
+the geometry, the placements and the document of three arrangements are checked against a
+right answer, with the groups given (K = 3) and found by §5.1 for groups (K = 2, the CLI)."""
 import itertools
 import json
 
@@ -47,14 +47,14 @@ def triple():
     return exact_triple(0)
 
 
-def test_exact_triple_with_known_groups(triple, tmp_path):
-    shapes, groups = triple
+def test_exact_three_piece_triple_with_known_groups(tmp_path):
+    shapes, groups = exact_triple(0, K=3)
     pts, _, _ = discretise(shapes, SEGMENTS)
-    doc = dissect(shapes, 2, segments=SEGMENTS, correspondences=[groups_at(pts, groups)], time_limit=120, seed=0)
+    doc = dissect(shapes, 3, segments=SEGMENTS, correspondences=[groups_at(pts, groups)], time_limit=120, seed=0)
     st = doc["stats"]
     assert len(st["iou"]) == 3 and all(v >= 0.97 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 1.0
-    assert st["boundary_intervals"] == 6  # two dissection intervals per group of four
+    assert st["boundary_intervals"] == 9  # a path of three dissection intervals per group of five
     _check_document(doc, shapes)
     out = tmp_path / "t.json"
     write_outputs(doc, out, pieces_out=tmp_path / "t.pieces.json")
