@@ -376,13 +376,12 @@ def group_options(cands, root, templates):
 
 
 def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, node_limit=20000,
-                          group_cost=0.05, max_options=12):
+                          group_cost=0.05, max_options=12, pool=400):
     """Partitions of all boundaries of three or more shapes into corresponding groups minimising
     Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
 
-    The same branch and bound as best_partitions: extend the first uncovered segment (shape 0
-    from its origin, then the other shapes after a covered segment), try the intervals there as
-    roots of their cheapest `max_options` groups.  `group_cost` (units of h, per member but the
+    A branch and bound like best_partitions': extend the most constrained gap (next_start), try the intervals there as
+    roots of their cheapest `max_options` groups (of the best `pool`) whose members are all free.  `group_cost` (units of h, per member but the
     root) breaks the ties of straight boundaries towards fewer groups.  Returns up to `keep`
     partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
     "mir"}], "q": cost}."""
@@ -415,21 +414,36 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
                 run += 1
         return True
 
-    def next_start(origin0):
-        for a in range(A):
-            cv = covered[a]
-            if cv == (1 << n[a]) - 1:
-                continue
-            if a == 0:
-                anchor = origin0
-            elif cv:
-                anchor = (cv & -cv).bit_length() - 1
+    def gaps(a):
+        """(start, length) of the uncovered runs of a shape that has covered segments."""
+        cv = covered[a]
+        k = n[a]
+        first = (cv & -cv).bit_length() - 1
+        out, run = [], 0
+        for i in range(1, k + 1):
+            p = (first + i) % k
+            if (cv >> p) & 1:
+                if run:
+                    out.append(((p - run) % k, run))
+                run = 0
             else:
-                return a, None
-            for i in range(n[a]):
-                if not (cv >> ((anchor + i) % n[a])) & 1:
-                    return a, (anchor + i) % n[a]
-        return None, None
+                run += 1
+        return out
+
+    def next_start(origin0):
+        """The next interval's start and its gap length: the smallest gap of any shape (the most
+        constrained: a gap shorter than 2·lmin takes exactly one interval), shape 0's origin at
+        first, a shape with nothing covered last (start None: any offset)."""
+        if not any(covered):
+            return 0, origin0, n[0]
+        runs = [(g, a, st) for a in range(A) if covered[a] for st, g in gaps(a)]
+        if runs:
+            g, a, st = min(runs)
+            return a, st, g
+        for a in range(A):
+            if not covered[a]:
+                return a, None, n[a]
+        return None, None, 0
 
     cache = {}
 
@@ -437,7 +451,7 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         """The root's cheapest groups whose members do not overlap, with their masks per shape."""
         if (a, s, L) not in cache:
             opts = []
-            for q, ms in group_options(cands, (a, s, L), templates)[:max_options]:
+            for q, ms in group_options(cands, (a, s, L), templates)[:pool]:
                 masks = [0] * A
                 ok = True
                 for x, t, L_, _ in ms:
@@ -453,7 +467,7 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         state["nodes"] += 1
         if state["nodes"] > state["limit"]:
             return
-        a, p = next_start(origin0)
+        a, p, gap = next_start(origin0)
         if a is None:
             state["found"] += 1
             heapq.heappush(best, (-cost, state["found"], list(chosen)))
@@ -465,9 +479,14 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         starts = [(-o) % n[a] for o in range(lmax)] if p is None else [p]
         for s in starts:
             opts = []
-            for L in range(lmin, lmax + 1):
+            for L in range(lmin, min(lmax, gap) + 1):
+                if L != gap and gap - L < lmin:
+                    continue  # the rest of the gap could take no interval
                 if not covered[a] & mask(a, s, L):
-                    opts += options(a, s, L)
+                    # the cheapest groups that still fit: a fixed cut of the pool would leave the
+                    # last gaps with no group whose members all land on free segments
+                    fit = (o for o in options(a, s, L) if not any(covered[x] & o[2][x] for x in range(A)))
+                    opts += itertools.islice(fit, max_options)
             opts.sort(key=lambda o: o[0] / (len(o[1]) * o[1][0][2]))  # cheapest per covered segment first
             for q, ms, masks in opts:
                 if cost + q >= worst() or any(covered[x] & masks[x] for x in range(A)):
