@@ -5,7 +5,8 @@ import sys
 def register(subparsers):
     p = subparsers.add_parser("approx", help="approximate dissection of naturalistic shapes (Duncan et al.)",
                               description="Find K pieces whose arrangements approximate each input shape.")
-    p.add_argument("shapes", nargs="+", metavar="SHAPE", help="two or more SVG, DXF or kerf.shape/1 JSON files (one arrangement each)")
+    p.add_argument("shapes", nargs="+", metavar="SHAPE",
+                   help="two or more SVG, DXF or kerf.shape/1 JSON files (one arrangement each)")
     p.add_argument("--pieces", "-k", type=int, required=True, metavar="K", help="number of pieces")
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="kerf.approx-dissection/1 output")
     p.add_argument("--seed", type=int, default=0)

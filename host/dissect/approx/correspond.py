@@ -380,9 +380,10 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
     """Partitions of all boundaries of three or more shapes into corresponding groups minimising
     Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
 
-    A branch and bound like best_partitions': extend the most constrained gap (next_start), try the intervals there as
-    roots of their cheapest `max_options` groups (of the best `pool`) whose members are all free.  `group_cost` (units of h, per member but the
-    root) breaks the ties of straight boundaries towards fewer groups.  Returns up to `keep`
+    A branch and bound like best_partitions': extend the most constrained gap (next_start), try
+    the intervals there as roots of their cheapest `max_options` groups (of the best `pool`)
+    whose members are all free.  `group_cost` (units of h, per member but the root) breaks the
+    ties of straight boundaries towards fewer groups.  Returns up to `keep`
     partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
     "mir"}], "q": cost}."""
     A = len(edges)
@@ -400,20 +401,6 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         m = ((1 << L) - 1) << t
         return (m | (m >> n[a])) & ((1 << n[a]) - 1)
 
-    def gaps_ok(a):
-        cv = [(covered[a] >> i) & 1 for i in range(n[a])]
-        if all(cv) or not any(cv):
-            return True
-        start, run = cv.index(1), 0
-        for i in range(1, n[a] + 1):
-            if cv[(start + i) % n[a]]:
-                if 0 < run < lmin:
-                    return False
-                run = 0
-            else:
-                run += 1
-        return True
-
     def gaps(a):
         """(start, length) of the uncovered runs of a shape that has covered segments."""
         cv = covered[a]
@@ -429,6 +416,9 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
             else:
                 run += 1
         return out
+
+    def gaps_ok(a):
+        return not covered[a] or all(g >= lmin for _, g in gaps(a))
 
     def next_start(origin0):
         """The next interval's start and its gap length: the smallest gap of any shape (the most
