@@ -80,7 +80,7 @@ def test_whole_pipeline_finds_the_triple_through_the_cli(triple, run_kerf, tmp_p
     _check_document(doc, shapes)
 
 
-def test_one_shape_is_bad_input(triple, run_kerf, tmp_path):
+def test_one_shape_and_flips_of_three_are_bad_input(triple, run_kerf, tmp_path):
     shapes, _ = triple
     p = tmp_path / "one.json"
     p.write_text(json.dumps({"format": "kerf.shape/1", "name": "one",
@@ -90,6 +90,8 @@ def test_one_shape_is_bad_input(triple, run_kerf, tmp_path):
     assert "at least two shapes" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     with pytest.raises(InputError, match="at least two shapes"):
         dissect(shapes[:1], 2)
+    r = run_kerf("dissect", "approx", p, p, p, "--pieces", "2", "--allow-flip", "-o", tmp_path / "o.json")
+    assert r.returncode == 2 and "--allow-flip" in r.stderr and not (tmp_path / "o.json").exists()
 
 
 def _member(shape, start, L=3, rev=False):
