@@ -89,7 +89,8 @@ def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, ma
     S = interval_limit_factor × M is the paper's boundary-interval limit.  `max_chain` caps
     the intervals of one connection constraint (the paper's Fig. 8 shows four): without it
     one node's children grow exponentially with S, and longer chains only add thin
-    zig-zag pieces; None lifts the cap to S."""
+    zig-zag pieces; None lifts the cap to S.  With three or more shapes a group's size fixes
+    its number of intervals (group_beta_count) and the cap does not apply."""
     A = len(edges)
     if allow_flip and A > 2:
         raise NotImplementedError("--allow-flip with more than two shapes is not implemented "
