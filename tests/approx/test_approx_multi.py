@@ -14,7 +14,7 @@ from shapely.ops import unary_union
 
 from host.dissect.approx import model
 from host.dissect.approx.construct import exact_triple, groups_at
-from host.dissect.approx.dissect import discretise, dissect
+from host.dissect.approx.dissect import discretise, dissect, equal_parity
 from host.dissect.approx.output import write_outputs
 from host.errors import InputError
 
@@ -136,3 +136,12 @@ def test_expansion_fills_every_slot_of_a_group():
             for alpha in (0, 1):
                 iv = pr["intervals"][conns[alpha][1]]
                 assert n["form"][b][alpha][:2] == (iv["rev"], iv["mir"])
+
+
+def test_segment_counts_get_one_parity():
+    # every shape's count is Σ L_β minus pairs of adjacent intervals: all of one parity
+    counts, arcs = equal_parity([30, 39, 34], [None, np.array([10, 12, 17]), np.array([12, 10, 12])])
+    totals = [counts[0], int(arcs[1].sum()), int(arcs[2].sum())]
+    assert len({t % 2 for t in totals}) == 1
+    assert list(arcs[1]) == [10, 12, 18]  # the longest arc whose count no other shape shares
+    assert equal_parity([22, 26], [None, None]) == ([22, 26], [None, None])

@@ -30,6 +30,7 @@ def discretise(shapes, segments):
     counts = segment_counts(shapes, segments)
     h0 = sum(perimeter(s["outline"]) for s in shapes) / sum(counts)
     arcs = shared_arc_counts([s["outline"] for s in shapes], counts, h0)
+    counts, arcs = equal_parity(counts, arcs)
     res = [resample_at_corners(s["outline"], n, counts=a) for s, n, a in zip(shapes, counts, arcs)]
     pts = [p for p, _ in res]
     counts = [len(p) for p in pts]
@@ -67,6 +68,32 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
             group = []
         group.append(item)
     return out
+
+
+def equal_parity(counts, arcs):
+    """Segment counts (and arc counts) with one parity on every shape.
+
+    In arrangement α every dissection interval β is external (one member on shape α) or
+    adjacent to another (the two pair up), so shape α's segments number Σ_β L_β minus an even
+    count: all shapes' counts have the parity of Σ_β L_β, and boundaries whose counts differ
+    in parity have no partition into corresponding intervals at all (most often with three
+    shapes, whose groups cannot absorb an odd difference).  A shape of the minority parity
+    gets one more segment, on its longest arc whose count no other shape shares (the shared
+    counts are the arcs an exact dissection maps onto each other)."""
+    totals = [int(sum(a)) if a is not None else n for n, a in zip(counts, arcs)]
+    odd = sum(t % 2 for t in totals)
+    parity = 1 if odd * 2 > len(totals) else 0
+    counts, arcs = list(counts), [None if a is None else a.copy() for a in arcs]
+    for i, t in enumerate(totals):
+        if t % 2 == parity:
+            continue
+        if arcs[i] is None:
+            counts[i] += 1
+            continue
+        others = {int(k) for j, a in enumerate(arcs) if j != i and a is not None for k in a}
+        own = [j for j in range(len(arcs[i])) if int(arcs[i][j]) not in others] or list(range(len(arcs[i])))
+        arcs[i][max(own, key=lambda j: arcs[i][j])] += 1
+    return counts, arcs
 
 
 def refined_points(shapes, counts, arcs, r):
