@@ -10,6 +10,7 @@ The minimum over θ is closed-form with complex numbers:
 min_θ Σ|a - e^{iθ}b|² = Σ|a|² + Σ|b|² - 2|Σ a·conj(b)|.
 """
 import heapq
+import itertools
 import math
 
 import numpy as np
@@ -335,3 +336,227 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         res.append(p)
     return res
 
+
+
+def groups_from_pairs(partition):
+    """Two-shape partitions ((sa, s, L), (sb, t, L), Q̄, mirror) as model.py's groups: the second
+    interval is -Rev(R(θ)·) of the first on the same shape, R(θ)· on the other (one more
+    reversal and a mirror when `mirror`)."""
+    out = []
+    for ia, ib, q, mirror in partition:
+        same = ia[0] == ib[0]
+        out.append({"members": [{"shape": ia[0], "start": ia[1], "len": ia[2], "rev": False, "mir": False},
+                                {"shape": ib[0], "start": ib[1], "len": ib[2], "rev": same != bool(mirror),
+                                 "mir": bool(mirror)}],
+                    "q": float(q)})
+    return out
+
+
+def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
+    """Candidate members for groups of three or more shapes: for every interval X = (shape, start, L)
+    and every (shape', rev), the best intervals Y with min_θ ||X - N(R(θ)Y)|| (N = -Rev when rev)
+    normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
+    interval slid by ≤ `suppress` segments) dropped.  Unlike two shapes, a member on another
+    shape can be reversed (it is external to a dissection interval adjacent to the root's) and
+    one on the same shape need not be (two adjacencies away from the root's).
+    Returns {(sa, s, L): {(sb, rev): [(Q̄, t), …]}}."""
+    z = [e[:, 0] + 1j * e[:, 1] for e in edges]
+    n = [len(e) for e in edges]
+    out = {}
+    for L in range(lmin, lmax + 1):
+        sq = [_window_sum(np.abs(zz) ** 2, L) for zz in z]
+        for sa in range(len(z)):
+            for sb in range(len(z)):
+                for rev in (False, True):
+                    C = _cross_sums(z[sa], z[sb], L, reverse=rev)
+                    Q = np.sqrt(np.maximum(sq[sa][:, None] + sq[sb][None, :] - 2 * np.abs(C), 0))
+                    rel = Q / (h * np.sqrt(2 * L))
+                    for s_ in range(n[sa]):
+                        picked = []
+                        for t in np.argsort(Q[s_]):
+                            t = int(t)
+                            if rel[s_, t] > cutoff or len(picked) >= per_form:
+                                break
+                            if sa == sb and (s_ == t or _overlaps(sa, s_, L, sb, t, L, n[sa])):
+                                continue
+                            if any(min((t - u) % n[sb], (u - t) % n[sb]) <= suppress for _, u in picked):
+                                continue
+                            picked.append((float(Q[s_, t]), t))
+                        if picked:
+                            out.setdefault((sa, s_, L), {})[(sb, rev)] = picked
+    return out
+
+
+def group_templates(A, max_beta=3):
+    """The members of tree-shaped groups (model.py) whose dissection intervals form a path
+    β_1 … β_n, n ≤ max_beta: β_i is adjacent to β_i+1 in arrangement x_i (x_i ≠ x_i+1, one
+    connection per arrangement) and external in all others, reversed when i is even.  Each
+    template is a sorted tuple of (shape, reversed) per member; paths cover every group of up
+    to three β's (a tree with four or more could branch, and is not generated)."""
+    out = set()
+    for n_beta in range(1, max_beta + 1):
+        for xs in itertools.product(range(A), repeat=n_beta - 1):
+            if any(a == b for a, b in zip(xs, xs[1:])):
+                continue
+            members = []
+            for i in range(n_beta):
+                used = {xs[j] for j in (i - 1, i) if 0 <= j < len(xs)}
+                members += [(a, i % 2 == 1) for a in range(A) if a not in used]
+            out.add(tuple(sorted(members)))
+    return sorted(out, key=lambda t: (len(t), t))
+
+
+def group_options(cands, root, templates):
+    """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members): each
+    template with the root in each of its members on shape sa, the others' reversal relative
+    to the root's, each filled from the root's best candidates of that (shape, reversal)."""
+    sa, s, L = root
+    cand = cands.get(root, {})
+    out, seen = [], set()
+    for tpl in templates:
+        roles = {r for a, r in tpl if a == sa}
+        for root_rev in roles:
+            rest = list(tpl)
+            rest.remove((sa, root_rev))
+            rel = [(a, r != root_rev) for a, r in rest]
+            for combo in itertools.product(*[cand.get(k, []) for k in rel]):
+                ms = [(sa, s, L, False)] + [(a, t, L, r) for (a, r), (_, t) in zip(rel, combo)]
+                key = frozenset(m for m in ms)
+                if len(key) < len(ms) or key in seen:
+                    continue
+                seen.add(key)
+                out.append((sum(q for q, _ in combo), ms))
+    out.sort(key=lambda o: o[0])
+    return out
+
+
+def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, node_limit=20000,
+                          group_cost=0.05, max_options=12, pool=400):
+    """Partitions of all boundaries of three or more shapes into corresponding groups minimising
+    Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
+
+    A branch and bound like best_partitions': extend the most constrained gap (next_start), try
+    the intervals there as roots of their cheapest `max_options` groups (of the best `pool`)
+    whose members are all free.  `group_cost` (units of h, per member but the root) breaks the
+    ties of straight boundaries towards fewer groups.  Returns up to `keep`
+    partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
+    "mir"}], "q": cost}."""
+    A = len(edges)
+    n = [len(e) for e in edges]
+    cands = form_candidates(edges, lmin, lmax, h, cutoff)
+    templates = group_templates(A)
+    covered = [0] * A  # bit masks of covered segments per shape
+    best, chosen = [], []
+    state = {"nodes": 0, "limit": node_limit, "found": 0}
+
+    def worst():
+        return -best[0][0] if len(best) >= keep else np.inf
+
+    def mask(a, t, L):
+        m = ((1 << L) - 1) << t
+        return (m | (m >> n[a])) & ((1 << n[a]) - 1)
+
+    def gaps(a):
+        """(start, length) of the uncovered runs of a shape that has covered segments."""
+        cv = covered[a]
+        k = n[a]
+        first = (cv & -cv).bit_length() - 1
+        out, run = [], 0
+        for i in range(1, k + 1):
+            p = (first + i) % k
+            if (cv >> p) & 1:
+                if run:
+                    out.append(((p - run) % k, run))
+                run = 0
+            else:
+                run += 1
+        return out
+
+    def gaps_ok(a):
+        return not covered[a] or all(g >= lmin for _, g in gaps(a))
+
+    def next_start(origin0):
+        """The next interval's start and its gap length: the smallest gap of any shape (the most
+        constrained: a gap shorter than 2·lmin takes exactly one interval), shape 0's origin at
+        first, a shape with nothing covered last (start None: any offset)."""
+        if not any(covered):
+            return 0, origin0, n[0]
+        runs = [(g, a, st) for a in range(A) if covered[a] for st, g in gaps(a)]
+        if runs:
+            g, a, st = min(runs)
+            return a, st, g
+        for a in range(A):
+            if not covered[a]:
+                return a, None, n[a]
+        return None, None, 0
+
+    cache = {}
+
+    def options(a, s, L):
+        """The root's cheapest groups whose members do not overlap, with their masks per shape."""
+        if (a, s, L) not in cache:
+            opts = []
+            for q, ms in group_options(cands, (a, s, L), templates)[:pool]:
+                masks = [0] * A
+                ok = True
+                for x, t, L_, _ in ms:
+                    m = mask(x, t, L_)
+                    ok = ok and not masks[x] & m
+                    masks[x] |= m
+                if ok:
+                    opts.append((q + group_cost * h * (len(ms) - 1), ms, masks))
+            cache[(a, s, L)] = opts
+        return cache[(a, s, L)]
+
+    def rec(cost, origin0):
+        state["nodes"] += 1
+        if state["nodes"] > state["limit"]:
+            return
+        a, p, gap = next_start(origin0)
+        if a is None:
+            state["found"] += 1
+            heapq.heappush(best, (-cost, state["found"], list(chosen)))
+            if len(best) > keep:
+                heapq.heappop(best)
+            return
+        if len(chosen) >= max_groups:
+            return
+        starts = [(-o) % n[a] for o in range(lmax)] if p is None else [p]
+        for s in starts:
+            opts = []
+            for L in range(lmin, min(lmax, gap) + 1):
+                if L != gap and gap - L < lmin:
+                    continue  # the rest of the gap could take no interval
+                if not covered[a] & mask(a, s, L):
+                    # the cheapest groups that still fit: a fixed cut of the pool would leave the
+                    # last gaps with no group whose members all land on free segments
+                    fit = (o for o in options(a, s, L) if not any(covered[x] & o[2][x] for x in range(A)))
+                    opts += itertools.islice(fit, max_options)
+            opts.sort(key=lambda o: o[0] / (len(o[1]) * o[1][0][2]))  # cheapest per covered segment first
+            for q, ms, masks in opts:
+                if cost + q >= worst() or any(covered[x] & masks[x] for x in range(A)):
+                    continue
+                for x in range(A):
+                    covered[x] |= masks[x]
+                if all(gaps_ok(x) for x in range(A) if masks[x]):
+                    chosen.append((q, ms))
+                    rec(cost + q, origin0)
+                    chosen.pop()
+                for x in range(A):
+                    covered[x] &= ~masks[x]
+                if state["nodes"] > state["limit"]:
+                    return
+
+    share = max(1, node_limit // lmax)
+    for o in range(0, -lmax, -1):
+        state["nodes"], state["limit"] = 0, share
+        rec(0.0, o % n[0])
+    seen, res = set(), []
+    for c, _, part in sorted(((-c, i, p) for c, i, p in best), key=lambda r: (r[0], r[1])):
+        key = frozenset(frozenset(m[:3] for m in ms) for _, ms in part)
+        if key in seen:
+            continue
+        seen.add(key)
+        res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": False} for x, t, L, r in ms],
+                     "q": q} for q, ms in part])
+    return res
