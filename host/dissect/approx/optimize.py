@@ -273,8 +273,12 @@ def angles_of(T, x):
     return np.arctan2(cr, (b * T["target"]).sum(1))
 
 
-def initial_x(T, angles=None, E=None):
-    """Warm start: E from the targets of each constraint's first interval, given angles or zeros."""
+def initial_x(T, angles=None, E=None, directions=None):
+    """Warm start: E from the targets of each constraint's first interval, given angles or zeros.
+
+    directions: eq. 3's θE (orientation_bound's third result, NaN for rows it leaves out);
+    those rows are turned to it, halfway between their two intervals' targets, so the start
+    already has eq. 3's max angle instead of the whole disagreement on one side."""
     iE, iA, iG, it, n = _layout(T)
     x = np.zeros(n)
     if E is None:
@@ -297,6 +301,9 @@ def initial_x(T, angles=None, E=None):
             E[r] = v
             done[r] = True
         E[~done] = [1.0, 0.0]
+        if directions is not None:
+            on = ~np.isnan(directions)
+            E[on] = np.linalg.norm(E[on], axis=1)[:, None] * np.column_stack([np.cos(directions[on]), np.sin(directions[on])])
     x[:iA] = np.asarray(E, float).ravel()
     if angles is not None:
         x[iA:iA + len(angles)] = angles
@@ -319,55 +326,97 @@ def orientation_bound(T, time_limit=5.0):
 
     ψ_i = π·[rev] + (π - θE_j if mirrored else θE_j) + C_i·θ; θE one angle per E row.
     Only placed constraints' terms are used (the free θ̂ columns are dropped), as in §6.1.
-    Returns (lower bound on the max angular error, piece angles, θE)."""
+    Each E row of a placed constraint appears in exactly two terms (its intervals on both
+    shapes), so θE is eliminated in closed form: the best θE halves the two terms'
+    disagreement D_r = δ_r - g_c·θ, which leaves one wrap integer per constraint instead of
+    one per term (K + M + 1 variables instead of ~3 per edge, the same optimum):
+    t ≥ spread_c/4 + |mid_c - g_c·θ + 2πm_c|/2, with mid_c and spread_c the centre and
+    width of the smallest arc holding constraint c's δ_r.  This equals eq. 3's bound
+    whenever that is below 45° and is never smaller, so the pruning decisions at
+    thresholds ≤ 15° are exactly eq. 3's.
+    Returns (lower bound on the max angular error, piece angles, θE per E row — NaN for
+    rows of unplaced constraints — or None)."""
     K = T["n_ang"] - len(T["free_angles"])
-    keep = ~np.any(T["C"][:, K:] != 0, axis=1) if T["C"].shape[1] > K else np.ones(len(T["row"]), bool)
-    # also drop the unplaced constraints' root terms (identity forms on free E rows)
-    placed_rows = set(T["crow"].tolist())
-    keep &= np.array([r in placed_rows for r in T["row"]], bool) if len(T["row"]) else keep
-    idx = np.nonzero(keep)[0]
-    if len(idx) == 0:
+    pairs = _placed_term_pairs(T, K)
+    if pairs is None:
         return 0.0, np.zeros(K), None
-    rows_used = sorted(set(T["row"][idx].tolist()))
-    col_of_row = {r: i for i, r in enumerate(rows_used)}
-    nR, m = len(rows_used), len(idx)
-    nv = nR + K + m + 1  # θE, θ, n, t
+    a, u, g, con = pairs
+    groups = [np.nonzero(con == c)[0] for c in np.unique(con)]
+    mids, spreads, gs = [], [], []
+    for grp in groups:
+        mid, spread = _covering_arc(u[grp])
+        mids.append(mid)
+        spreads.append(spread)
+        gs.append(g[grp[0]])
+    mids, spreads, G = np.array(mids), np.array(spreads), np.array(gs).reshape(len(groups), K)
+    m = len(groups)
+    nv = K + m + 1  # θ, m_c, t
     it = nv - 1
-    A_rows, lo, hi = [], [], []
-    phi_t = np.arctan2(T["target"][idx, 1], T["target"][idx, 0])
-    for q, i in enumerate(idx):
-        rev = T["sign"][i] < 0
-        mirr = T["mir"][i]
-        const = math.pi * (int(rev) + int(mirr))
-        a = np.zeros(nv)
-        # φ - ψ + 2πn = φ - const - σθE - Cθ + 2πn
-        a[col_of_row[T["row"][i]]] = 1.0 if mirr else -1.0
-        a[nR:nR + K] = -T["C"][i, :K]
-        a[nR + K + q] = 2 * math.pi
-        r1 = a.copy()
-        r1[it] = -1.0  # (φ - const + lin) - t ≤ 0  ->  lin - t ≤ const - φ
-        A_rows.append(r1)
-        lo.append(-np.inf)
-        hi.append(const - phi_t[q])
-        r2 = -a
-        r2[it] = -1.0
-        A_rows.append(r2)
-        lo.append(-np.inf)
-        hi.append(phi_t[q] - const)
-    A = np.array(A_rows)
+    # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
+    core = np.hstack([-G, 2 * math.pi * np.eye(m), np.zeros((m, 1))]) / 2
+    A = np.vstack([core, -core])
+    A[:, it] = -1.0
+    hi = np.concatenate([-mids / 2 - spreads / 4, mids / 2 - spreads / 4])
+    wrap = np.abs(G).sum(1) / 2 + 2
     c = np.zeros(nv)
     c[it] = 1.0
-    lb = np.concatenate([np.full(nR, -math.pi), np.full(K, -math.pi), np.full(m, -4), [0]])
-    ub = np.concatenate([np.full(nR, math.pi), np.full(K, math.pi), np.full(m, 4), [math.pi]])
-    integrality = np.concatenate([np.zeros(nR + K), np.ones(m), [0]])
-    res = milp(c, constraints=LinearConstraint(A, lo, hi), integrality=integrality, bounds=Bounds(lb, ub),
+    lb = np.concatenate([np.full(K, -math.pi), -wrap, [0]])
+    ub = np.concatenate([np.full(K, math.pi), wrap, [math.pi]])
+    integrality = np.concatenate([np.zeros(K), np.ones(m), [0]])
+    res = milp(c, constraints=LinearConstraint(A, -np.inf, hi), integrality=integrality, bounds=Bounds(lb, ub),
                options={"time_limit": time_limit, "disp": False})
-    if res.x is None:
-        bound = getattr(res, "mip_dual_bound", None)
-        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
     bound = getattr(res, "mip_dual_bound", None)
+    if res.x is None:
+        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
     lbv = float(res.x[it]) if res.status == 0 else float(bound if bound is not None else 0.0)
-    thE = np.zeros(T["nE"])
-    for r, i in col_of_row.items():
-        thE[r] = res.x[i]
-    return lbv, res.x[nR:nR + K], thE
+    theta = res.x[:K]
+    return lbv, theta, _theta_E(T, a, u, g, theta)
+
+
+def _term_phase(T):
+    """Per term: (σ, φ - c) of eq. 3 — σ = +1 mirrored, -1 not; φ the target's direction; c = π·([rev] + [mirrored])."""
+    sig = np.where(T["mir"], 1.0, -1.0)
+    phase = np.arctan2(T["target"][:, 1], T["target"][:, 0]) - math.pi * ((T["sign"] < 0).astype(float) + T["mir"])
+    return sig, phase
+
+
+def _placed_term_pairs(T, K):
+    """The two terms of every E row of a placed constraint: (I's term, u, g, constraint of the row).
+
+    u_r = σ_I(φ_I - c_I) - σ_J(φ_J - c_J) and g_r = σ_I C_I - σ_J C_J, so the pair's
+    disagreement is u_r - g_r·θ.  None when no constraint is placed."""
+    keep = np.isin(T["row"], np.unique(T["crow"]))
+    if T["C"].shape[1] > K:
+        keep &= ~np.any(T["C"][:, K:] != 0, axis=1)
+    idx = np.nonzero(keep)[0]
+    if len(idx) == 0:
+        return None
+    idx = idx[np.argsort(T["row"][idx], kind="stable")]  # per row: interval I's term, then J's
+    a, b = idx[0::2], idx[1::2]
+    sig, phase = _term_phase(T)
+    u = sig[a] * phase[a] - sig[b] * phase[b]
+    g = sig[a, None] * T["C"][a, :K] - sig[b, None] * T["C"][b, :K]
+    con = np.searchsorted(np.asarray(T["offs"]), T["row"][a], side="right") - 1
+    return a, u, g, con
+
+
+def _covering_arc(angles):
+    """(centre, width) of the smallest arc of the circle holding all angles."""
+    a = np.sort(np.mod(angles, 2 * math.pi))
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * math.pi]]))
+    k = int(np.argmax(gaps))  # the arc starts after the largest gap
+    width = 2 * math.pi - gaps[k]
+    return a[(k + 1) % len(a)] + width / 2, width
+
+
+def _theta_E(T, a, u, g, theta):
+    """θE of eq. 3 for piece angles θ: each row's angle halfway between what its two terms ask for.
+
+    σ_I R_I = p + θE with p = σ_I(φ_I - c_I - C_I·θ) and the pair's gap D = u - g·θ, so θE = -p + D/2."""
+    sig, phase = _term_phase(T)
+    K = len(theta)
+    p = sig[a] * (phase[a] - T["C"][a, :K] @ theta)
+    gap = np.remainder(u - g @ theta + math.pi, 2 * math.pi) - math.pi
+    out = np.full(T["nE"], np.nan)
+    out[T["row"][a]] = np.remainder(-p + gap / 2 + math.pi, 2 * math.pi) - math.pi
+    return out

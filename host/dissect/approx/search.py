@@ -25,6 +25,10 @@ from host.dissect.approx.optimize import build_terms, initial_x, orientation_bou
 
 DEG15 = math.radians(15.0)
 EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
+# SLSQP evaluations for the eq. 4–5 pruning test: started from eq. 3's angles and edge
+# directions it settles within ~20 (on dog ↔ bone at M/2 the keep/prune decisions at 15°
+# were the same with 20, 60 and 200); each costs ~10 ms at M/2, so the cap is the price of a test
+PRUNE_EVALS = 30
 
 
 def threshold(tau_min):
@@ -49,14 +53,14 @@ def prune_test(problem, node, thr, stats):
     """The node's bound (eq. 4–5 objective) when it survives both pruning tests (bounds below thr), else None."""
     T = build_terms(problem, node, partial=True)
     stats["mip"] += 1
-    lb, angles, _ = orientation_bound(T)
+    lb, angles, directions = orientation_bound(T)
     if lb > thr:
         stats["pruned_mip"] += 1
         return None
     stats["nlp"] += 1
-    x0 = initial_x(T, angles=angles)
+    x0 = initial_x(T, angles=angles, directions=directions)
     obj, err, _ = solve_geometry(T, x0, mode="max", S_left=problem["S"] - len(node["betas"]),
-                               L_max=l_max_bound(problem), max_eval=60, tol=1e-5, stop_below=thr)
+                               L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr)
     if err > thr + 1e-6:
         stats["pruned_nlp"] += 1
         return None
@@ -66,12 +70,12 @@ def prune_test(problem, node, thr, stats):
 def evaluate_leaf(problem, node, thr, stats, ctx):
     """Eq. 1 for a complete solution; None when its MIP bound is above thr or the result is not a tiling."""
     T = build_terms(problem, node, partial=False)
-    lb, angles, _ = orientation_bound(T)
+    lb, angles, directions = orientation_bound(T)
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
         return None
     stats["leaves"] += 1
-    x0 = initial_x(T, angles=angles)
+    x0 = initial_x(T, angles=angles, directions=directions)
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5)
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
@@ -200,29 +204,52 @@ def tree_search(problem, ctx, workers=1, seed=0):
     stats["frontier"] = len(front)
     rng = np.random.default_rng(seed)
     tie = rng.permutation(len(front))
-    if ctx["prune"]:
-        kept = []
-        for i, n in enumerate(front):
-            if time.monotonic() > ctx["deadline"]:
-                break
-            b = prune_test(problem, n, DEG15, stats)
-            if b is not None:
-                kept.append((b, tie[i], n))
-        # best bound first (ties in seeded random order): good solutions early make τ_min prune more
-        front = [n for _, _, n in sorted(kept, key=lambda k: (k[0], k[1]))]
-    else:
-        front = [front[i] for i in tie]
-    stats["frontier_kept"] = len(front)
-    shares = [front[w::workers] for w in range(workers)]
-    if workers > 1 and len(front) > 1:
-        with mp.get_context("fork").Pool(workers) as pool:
-            results = pool.map(_expand_star, [(problem, s, ctx) for s in shares])
-    else:
-        results = [expand(problem, s, ctx) for s in shares]
+    pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(front) > 1 else None
+    try:
+        if ctx["prune"]:
+            # the tests may use half the time left; the rest is for expanding the survivors
+            t_now = time.monotonic()
+            test_deadline = t_now + 0.5 * max(0.0, ctx["deadline"] - t_now)
+            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline) for w in range(workers)])
+            kept = []
+            for w, (bs, st) in enumerate(bounds):
+                _add_stats(stats, st)
+                kept.extend((b, tie[w + workers * i], front[w + workers * i]) for i, b in enumerate(bs) if b is not None)
+            # best bound first (ties in seeded random order): good solutions early make τ_min prune more;
+            # untested nodes (bound inf) last
+            front = [n for _, _, n in sorted(kept, key=lambda k: (k[0], k[1]))]
+        else:
+            front = [front[i] for i in tie]
+        stats["frontier_kept"] = len(front)
+        results = _parallel(pool, _expand_star, [(problem, front[w::workers], ctx) for w in range(workers)])
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     sols = []
     for s, st in results:
         sols.extend(s)
-        for k, v in st.items():
-            stats[k] = stats.get(k, 0) + v
+        _add_stats(stats, st)
     sols.sort(key=lambda s: (s["obj"], s["err"]))
     return sols[:ctx["keep"]], stats
+
+
+def _parallel(pool, fn, jobs):
+    return pool.map(fn, jobs) if pool is not None else [fn(j) for j in jobs]
+
+
+def _add_stats(total, part):
+    for k, v in part.items():
+        total[k] = total.get(k, 0) + v
+
+
+def _bound_share(args):
+    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at 15°): (bounds, stats).
+
+    A bound is None for a pruned node and inf for one left untested at the deadline (it is
+    still expanded, after the tested ones, and tested at depth 3M/4).  The tests run in the
+    workers, not in the parent, so that every core prunes the frontier."""
+    problem, nodes, deadline = args
+    stats = _new_stats()
+    out = [prune_test(problem, n, DEG15, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
+    return out, stats

@@ -1,0 +1,88 @@
+"""The tree search's geometry tests on the bar ↔ square pair: eq. 3's bound and the warm starts.
+
+The nodes are every node of the search tree under the pair's true correspondences (13
+leaves), so the checks run on partial and complete solutions alike."""
+import math
+
+import numpy as np
+import pytest
+
+from host.dissect.approx import model
+from host.dissect.approx.correspond import edge_vectors
+from host.dissect.approx.dissect import discretise
+from host.dissect.approx.optimize import angles_of, build_terms, initial_x, orientation_bound, solve_geometry
+from host.dissect.approx.search import tree_search
+
+BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
+SQUARE = {"name": "square", "outline": np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float), "holes": []}
+TRUE = [((0, 18, 6), (1, 14, 6), 0.0, False), ((0, 8, 6), (1, 6, 6), 0.0, False),
+        ((0, 14, 4), (0, 4, 4), 0.0, False), ((1, 4, 2), (1, 12, 2), 0.0, False)]
+
+
+@pytest.fixture(scope="module")
+def tree():
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    problem = model.make_problem([edge_vectors(p) / h for p in pts], TRUE, 2)
+    nodes, stack = [], [model.root_node(problem)]
+    while stack:
+        n = stack.pop()
+        if n["depth"]:
+            nodes.append(n)
+        if not model.is_complete(problem, n):
+            stack.extend(model.children(problem, n))
+    return problem, nodes
+
+
+def _eq3_residuals(T, theta, theta_E):
+    """|φ_i - ψ_i| (wrapped) of eq. 3 for the terms of placed constraints."""
+    K = len(theta)
+    on = ~np.isnan(theta_E[T["row"]]) & ~np.any(T["C"][:, K:] != 0, axis=1)
+    th = theta_E[T["row"][on]]
+    psi = (math.pi * (T["sign"][on] < 0) + np.where(T["mir"][on], math.pi - th, th) + T["C"][on, :K] @ theta)
+    phi = np.arctan2(T["target"][on, 1], T["target"][on, 0])
+    return np.abs(np.remainder(phi - psi + math.pi, 2 * math.pi) - math.pi)
+
+
+def test_orientation_bound_is_attained_and_below_every_geometry(tree):
+    problem, nodes = tree
+    for n in nodes:
+        T = build_terms(problem, n, partial=True)
+        lb, theta, theta_E = orientation_bound(T)
+        # the returned angles attain the bound in eq. 3's own residuals
+        assert np.max(_eq3_residuals(T, theta, theta_E)) == pytest.approx(lb, abs=1e-6)
+        # any geometry is a feasible point of eq. 3 (θE = its edge directions), so its max angle is ≥ the bound
+        _, err, _ = solve_geometry(T, initial_x(T, angles=theta), mode="max", S_left=problem["S"] - len(n["betas"]),
+                                   L_max=10.0, max_eval=40)
+        assert lb <= err + 1e-6
+
+
+def test_warm_start_from_eq3_directions_reaches_the_cold_start_optimum(tree):
+    problem, nodes = tree
+    leaves = [n for n in nodes if model.is_complete(problem, n) and model.complete_ok(problem, n)]
+    evaluated = 0
+    for n in leaves:
+        T = build_terms(problem, n, partial=False)
+        _, theta, theta_E = orientation_bound(T)
+        warm = initial_x(T, angles=theta, directions=theta_E)
+        # turning the edges halfway between their two targets never makes the start worse
+        cold = initial_x(T, angles=theta)
+        assert np.max(np.abs(angles_of(T, warm))) <= np.max(np.abs(angles_of(T, cold))) + 1e-9
+        obj_c, err_c, _ = solve_geometry(T, cold, mode="max", max_eval=120, tol=1e-5)
+        if err_c > math.radians(15):
+            continue  # not a dissection (SLSQP's local optima of such leaves differ with the start)
+        evaluated += 1
+        obj_w, err_w, _ = solve_geometry(T, warm, mode="max", max_eval=120, tol=1e-5)
+        assert obj_w == pytest.approx(obj_c, abs=1e-4)
+        assert err_w == pytest.approx(err_c, abs=1e-4)
+    assert evaluated
+
+
+def test_two_workers_give_the_one_worker_answer(tree):
+    problem, _ = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    ctx = {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]], "keep": 4,
+           "node_limit": 100000, "leaf_limit": 2000, "frontier_limit": 20000, "deadline": math.inf}
+    one, _ = tree_search(problem, ctx, workers=1, seed=3)
+    two, _ = tree_search(problem, ctx, workers=2, seed=3)
+    assert one and one[0]["obj"] < 1e-6
+    assert [round(s["obj"], 9) for s in one[:1]] == [round(s["obj"], 9) for s in two[:1]]
