@@ -1,7 +1,9 @@
 """`make bench-approx`: IoU, max angular error, wall time and pruning speed-up of approximate dissection.
 
-Cases: the constructed exact 2-piece pair (bar ↔ square) with its known correspondences,
-searched with and without the pruning tests (the speed-up); constructed exact pairs through
+Cases: the constructed exact 2-piece pair (bar ↔ square, M = 4) with its known correspondences,
+and the constructed exact 3-piece pair of seed 3 (M = 6) with the §5.1 partition of ΣQ̄ = 0 into
+2K constraints, each searched with and without the pruning tests (the speed-up, to the exact
+answer or to the time limit); constructed exact pairs through
 the whole pipeline (correspondence search included); the two naturalistic pairs of
 examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
 Usage: bench_approx.py [--quick] [--workers N] [--natural-time S]
@@ -18,8 +20,9 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from host.dissect.approx.construct import exact_pair  # noqa: E402
-from host.dissect.approx.dissect import dissect  # noqa: E402
-from host.dissect.approx.shapes import read_shape  # noqa: E402
+from host.dissect.approx.correspond import best_partitions, edge_vectors  # noqa: E402
+from host.dissect.approx.dissect import discretise, dissect, interval_limits  # noqa: E402
+from host.dissect.approx.shapes import equalise_areas, read_shape  # noqa: E402
 from host.errors import JobFailed  # noqa: E402
 
 BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
@@ -46,18 +49,41 @@ def run(name, shapes, K, **kw):
     return row
 
 
+def exact_partition(shapes, K, segments):
+    """The §5.1 search's best partition with ΣQ̄ = 0 and 2K constraints (an exact pair's own answer), or None."""
+    pts, h, _ = discretise(equalise_areas(shapes)[0], segments)
+    lo, hi = interval_limits([len(p) for p in pts], K)
+    parts = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=2 * K + 2, keep=4,
+                            node_limit=20000)
+    return next((p for p in parts if len(p) == 2 * K and sum(q[2] for q in p) < 1e-9), None)
+
+
+def speedup(rows, name, shapes, K, time_limit, **kw):
+    """The same search with and without the pruning tests; appends both rows, returns the wall-time ratio."""
+    p = run(f"{name}, pruning", shapes, K, time_limit=time_limit, **kw)
+    q = run(f"{name}, no pruning", shapes, K, time_limit=time_limit, prune=False, **kw)
+    rows.extend([p, q])
+    return q["wall_s"] / max(p["wall_s"], 1e-9), p, q
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--natural-time", type=float, default=300)
     ap.add_argument("--pipeline-time", type=float, default=120)
+    ap.add_argument("--speedup-time", type=float, default=300)
     a = ap.parse_args()
-    rows = []
-    rows.append(run("bar-square, given correspondences, pruning", [BAR, SQUARE], 2, segments=36,
-                    correspondences=[TRUE], time_limit=600))
-    rows.append(run("bar-square, given correspondences, no pruning", [BAR, SQUARE], 2, segments=36,
-                    correspondences=[TRUE], time_limit=600, prune=False))
+    rows, ratios = [], []
+    ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,
+                                                    segments=36, correspondences=[TRUE]))
+    if not a.quick:
+        sa, sb, _ = exact_pair(3, 3)
+        part = exact_partition([sa, sb], 3, 96)
+        if part is not None:
+            ratios.append(("constructed K=3 seed 3 (M = 6)",) + speedup(
+                rows, "constructed exact pair K=3 seed 3, ΣQ̄=0 partition", [sa, sb], 3, a.speedup_time, segments=96,
+                correspondences=[part], workers=a.workers))
     rows.append(run("bar-square, full pipeline", [BAR, SQUARE], 2, segments=36, time_limit=a.pipeline_time,
                     workers=a.workers))
     for K, seed in ([(2, 0)] if a.quick else [(2, 0), (2, 1), (3, 0)]):
@@ -77,9 +103,11 @@ def main():
         iou = ", ".join(f"{v:.3f}" for v in r["iou"]) if "iou" in r else "— (" + r["failed"][:60] + ")"
         ang = f"{r['max_angle_deg']:.2f}" if "max_angle_deg" in r else "—"
         print(f"| {r['case']} | {r['K']} | {iou} | {ang} | {r['wall_s']} |")
-    p, q = rows[0], rows[1]
-    if "iou" in p and "iou" in q:
-        print(f"\npruning speed-up (bar-square, to the exact answer): {q['wall_s'] / max(p['wall_s'], 1e-9):.2f}×")
+    print("\n| pruning speed-up: tree | with s | without s | without / with |\n|---|---|---|---|")
+    for name, ratio, p, q in ratios:
+        def cell(r):
+            return f"{r['wall_s']}" + (f" ({r['max_angle_deg']:.2f}°)" if "max_angle_deg" in r else " (none found)")
+        print(f"| {name} | {cell(p)} | {cell(q)} | {ratio:.2f}× |")
 
 
 if __name__ == "__main__":

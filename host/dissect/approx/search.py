@@ -141,6 +141,10 @@ def expand(problem, nodes, ctx):
                     return
                 record(evaluate_leaf(problem, leaf, threshold(tau[0]), stats, ctx))
             return
+        if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
+            # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
+            if prune_test(problem, n, threshold(tau[0]), stats) is None:
+                return
         for ch in model.children(problem, n):
             dfs(ch)
 
@@ -202,12 +206,15 @@ def tree_search(problem, ctx, workers=1, seed=0):
     front = frontier(problem, d1, t_now + 0.4 * max(0.0, ctx["deadline"] - t_now), ctx["frontier_limit"],
                      prune=ctx["prune"], stats=stats)
     stats["frontier"] = len(front)
+    ctx["front_depth"] = front[0]["depth"] if front else d1
     rng = np.random.default_rng(seed)
     tie = rng.permutation(len(front))
     pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(front) > 1 else None
     try:
-        if ctx["prune"]:
-            # the tests may use half the time left; the rest is for expanding the survivors
+        if ctx["prune"] and ctx["front_depth"] == d1:
+            # the M/2 tests (at 15°: no solution yet) may use half the time left, the rest is for
+            # expanding the survivors.  A frontier cut above M/2 was filtered by eq. 3 already and
+            # meets the M/2 tests in the workers' expansion.
             t_now = time.monotonic()
             test_deadline = t_now + 0.5 * max(0.0, ctx["deadline"] - t_now)
             bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline) for w in range(workers)])
