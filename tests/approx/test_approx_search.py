@@ -1,4 +1,4 @@
-"""The tree search's geometry tests on the bar ↔ square pair: eq. 3's bound and the warm starts.
+"""The tree search on the bar ↔ square pair: eq. 3's bound and the determinism over worker counts.
 
 The nodes are every node of the search tree under the pair's true correspondences (13
 leaves), so the checks run on partial and complete solutions alike."""
@@ -10,7 +10,7 @@ import pytest
 from host.dissect.approx import model
 from host.dissect.approx.correspond import edge_vectors
 from host.dissect.approx.dissect import discretise
-from host.dissect.approx.optimize import angles_of, build_terms, initial_x, orientation_bound, solve_geometry
+from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
 from host.dissect.approx.search import tree_search
 
 BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
@@ -54,27 +54,6 @@ def test_orientation_bound_is_attained_and_below_every_geometry(tree):
         _, err, _ = solve_geometry(T, initial_x(T, angles=theta), mode="max", S_left=problem["S"] - len(n["betas"]),
                                    L_max=10.0, max_eval=40)
         assert lb <= err + 1e-6
-
-
-def test_warm_start_from_eq3_directions_reaches_the_cold_start_optimum(tree):
-    problem, nodes = tree
-    leaves = [n for n in nodes if model.is_complete(problem, n) and model.complete_ok(problem, n)]
-    evaluated = 0
-    for n in leaves:
-        T = build_terms(problem, n, partial=False)
-        _, theta, theta_E = orientation_bound(T)
-        warm = initial_x(T, angles=theta, directions=theta_E)
-        # turning the edges halfway between their two targets never makes the start worse
-        cold = initial_x(T, angles=theta)
-        assert np.max(np.abs(angles_of(T, warm))) <= np.max(np.abs(angles_of(T, cold))) + 1e-9
-        obj_c, err_c, _ = solve_geometry(T, cold, mode="max", max_eval=120, tol=1e-5)
-        if err_c > math.radians(15):
-            continue  # not a dissection (SLSQP's local optima of such leaves differ with the start)
-        evaluated += 1
-        obj_w, err_w, _ = solve_geometry(T, warm, mode="max", max_eval=120, tol=1e-5)
-        assert obj_w == pytest.approx(obj_c, abs=1e-4)
-        assert err_w == pytest.approx(err_c, abs=1e-4)
-    assert evaluated
 
 
 def test_two_workers_give_the_one_worker_answer(tree):

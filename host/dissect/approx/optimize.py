@@ -273,12 +273,8 @@ def angles_of(T, x):
     return np.arctan2(cr, (b * T["target"]).sum(1))
 
 
-def initial_x(T, angles=None, E=None, directions=None):
-    """Warm start: E from the targets of each constraint's first interval, given angles or zeros.
-
-    directions: eq. 3's θE (orientation_bound's third result, NaN for rows it leaves out);
-    those rows are turned to it, halfway between their two intervals' targets, so the start
-    already has eq. 3's max angle instead of the whole disagreement on one side."""
+def initial_x(T, angles=None, E=None):
+    """Warm start: E from the targets of each constraint's first interval, given angles or zeros."""
     iE, iA, iG, it, n = _layout(T)
     x = np.zeros(n)
     if E is None:
@@ -301,9 +297,6 @@ def initial_x(T, angles=None, E=None, directions=None):
             E[r] = v
             done[r] = True
         E[~done] = [1.0, 0.0]
-        if directions is not None:
-            on = ~np.isnan(directions)
-            E[on] = np.linalg.norm(E[on], axis=1)[:, None] * np.column_stack([np.cos(directions[on]), np.sin(directions[on])])
     x[:iA] = np.asarray(E, float).ravel()
     if angles is not None:
         x[iA:iA + len(angles)] = angles

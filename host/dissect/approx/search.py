@@ -25,10 +25,9 @@ from host.dissect.approx.optimize import build_terms, initial_x, orientation_bou
 
 DEG15 = math.radians(15.0)
 EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
-# SLSQP evaluations for the eq. 4–5 pruning test: started from eq. 3's angles and edge
-# directions it settles within ~20 (on dog ↔ bone at M/2 the keep/prune decisions at 15°
-# were the same with 20, 60 and 200); each costs ~10 ms at M/2, so the cap is the price of a test
-PRUNE_EVALS = 30
+# SLSQP evaluations for the eq. 4–5 pruning test (~10 ms each at M/2 on dog ↔ bone): of 17
+# depth-M/2 nodes that 200 evaluations keep at 15°, 60 wrongly prune 1 and 30 prune 7
+PRUNE_EVALS = 60
 
 
 def threshold(tau_min):
@@ -53,12 +52,12 @@ def prune_test(problem, node, thr, stats):
     """The node's bound (eq. 4–5 objective) when it survives both pruning tests (bounds below thr), else None."""
     T = build_terms(problem, node, partial=True)
     stats["mip"] += 1
-    lb, angles, directions = orientation_bound(T)
+    lb, angles, _ = orientation_bound(T)
     if lb > thr:
         stats["pruned_mip"] += 1
         return None
     stats["nlp"] += 1
-    x0 = initial_x(T, angles=angles, directions=directions)
+    x0 = initial_x(T, angles=angles)
     obj, err, _ = solve_geometry(T, x0, mode="max", S_left=problem["S"] - len(node["betas"]),
                                L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr)
     if err > thr + 1e-6:
@@ -70,12 +69,12 @@ def prune_test(problem, node, thr, stats):
 def evaluate_leaf(problem, node, thr, stats, ctx):
     """Eq. 1 for a complete solution; None when its MIP bound is above thr or the result is not a tiling."""
     T = build_terms(problem, node, partial=False)
-    lb, angles, directions = orientation_bound(T)
+    lb, angles, _ = orientation_bound(T)
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
         return None
     stats["leaves"] += 1
-    x0 = initial_x(T, angles=angles, directions=directions)
+    x0 = initial_x(T, angles=angles)
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5)
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
