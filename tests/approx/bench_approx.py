@@ -59,7 +59,7 @@ def exact_partition(shapes, K, segments):
 
 
 def speedup(rows, name, shapes, K, time_limit, **kw):
-    """The same search with and without the pruning tests; appends both rows, returns the wall-time ratio."""
+    """The same search with and without the pruning tests; appends both rows, returns (without/with wall time, rows)."""
     p = run(f"{name}, pruning", shapes, K, time_limit=time_limit, **kw)
     q = run(f"{name}, no pruning", shapes, K, time_limit=time_limit, prune=False, **kw)
     rows.extend([p, q])
@@ -107,7 +107,8 @@ def main():
     for name, ratio, p, q in ratios:
         def cell(r):
             return f"{r['wall_s']}" + (f" ({r['max_angle_deg']:.2f}°)" if "max_angle_deg" in r else " (none found)")
-        print(f"| {name} | {cell(p)} | {cell(q)} | {ratio:.2f}× |")
+        both = "iou" in p and "iou" in q
+        print(f"| {name} | {cell(p)} | {cell(q)} | {f'{ratio:.2f}×' if both else '— (a run hit the time limit)'} |")
 
 
 if __name__ == "__main__":
