@@ -8,6 +8,10 @@ topologically valid solution.  Leaves are evaluated with eq. 1 (MIP warm start, 
 NLP).  While the depth-M/2 level is generated, the levels above it are filtered with the
 orientation MIP alone (its bound only grows with depth, so this removes exactly nodes
 whose descendants the M/2 test would remove) — the schedule's frontier, reached sooner.
+The depth-M/2 tests run in the worker processes (each on its round-robin share) and may
+take half the time left; nodes they did not reach are expanded after the tested ones.  When
+the M/2 level is too large to generate (frontier_limit), the frontier is the last complete
+level above it and each worker runs the M/2 tests when its expansion reaches depth M/2.
 The surviving frontier is expanded best bound first; an exact answer
 (objective 0) ends the search.  The threshold is min(15°, 1.5·τ_min), τ_min the best max angular error so far
 (kept per worker, so the result depends only on the seed and the worker count unless the
