@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from host.dissect.approx import model
-from host.dissect.approx.correspond import edge_vectors
+from host.dissect.approx.correspond import edge_vectors, groups_from_pairs
 from host.dissect.approx.dissect import discretise
 from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
 from host.dissect.approx.search import tree_search
@@ -22,7 +22,7 @@ TRUE = [((0, 18, 6), (1, 14, 6), 0.0, False), ((0, 8, 6), (1, 6, 6), 0.0, False)
 @pytest.fixture(scope="module")
 def tree():
     pts, h, _ = discretise([BAR, SQUARE], 36)
-    problem = model.make_problem([edge_vectors(p) / h for p in pts], TRUE, 2)
+    problem = model.make_problem([edge_vectors(p) / h for p in pts], groups_from_pairs(TRUE), 2)
     nodes, stack = [], [model.root_node(problem)]
     while stack:
         n = stack.pop()

@@ -382,22 +382,39 @@ def _term_phase(T):
 
 
 def _placed_term_pairs(T, K):
-    """The two terms of every E row of a placed constraint: (I's term, u, g, constraint of the row).
+    """Every pair of terms sharing an E row of a placed constraint: (first term, u, g, pair group).
 
-    u_r = σ_I(φ_I - c_I) - σ_J(φ_J - c_J) and g_r = σ_I C_I - σ_J C_J, so the pair's
-    disagreement is u_r - g_r·θ.  None when no constraint is placed."""
+    u_r = σ_j(φ_j - c_j) - σ_k(φ_k - c_k) and g_r = σ_j C_j - σ_k C_k, so the pair's
+    disagreement is u_r - g_r·θ.  Two shapes give one pair per row (its intervals I and J);
+    a group of m corresponding intervals (three or more shapes) gives m(m-1)/2, and a row's
+    least max error is half the largest pairwise disagreement, so the bound stays eq. 3's.
+    Members keep one order on every row of a constraint (terms are built interval by
+    interval), so a pair group (constraint, j, k) has one g.  None when no constraint is placed."""
     keep = np.isin(T["row"], np.unique(T["crow"]))
     if T["C"].shape[1] > K:
         keep &= ~np.any(T["C"][:, K:] != 0, axis=1)
     idx = np.nonzero(keep)[0]
     if len(idx) == 0:
         return None
-    idx = idx[np.argsort(T["row"][idx], kind="stable")]  # per row: interval I's term, then J's
-    a, b = idx[0::2], idx[1::2]
+    idx = idx[np.argsort(T["row"][idx], kind="stable")]  # per row: its intervals' terms in interval order
+    rows = T["row"][idx]
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    ends = np.r_[starts[1:], len(idx)]
+    con_of_row = np.searchsorted(np.asarray(T["offs"]), rows[starts], side="right") - 1
+    a, b, key = [], [], []
+    for s0, e0, c in zip(starts, ends, con_of_row):
+        m = e0 - s0
+        for j in range(m):
+            for k in range(j + 1, m):
+                a.append(idx[s0 + j])
+                b.append(idx[s0 + k])
+                key.append((int(c), j, k))
+    a, b = np.array(a, int), np.array(b, int)
     sig, phase = _term_phase(T)
     u = sig[a] * phase[a] - sig[b] * phase[b]
     g = sig[a, None] * T["C"][a, :K] - sig[b, None] * T["C"][b, :K]
-    con = np.searchsorted(np.asarray(T["offs"]), T["row"][a], side="right") - 1
+    ids = {k: i for i, k in enumerate(sorted(set(key)))}
+    con = np.array([ids[k] for k in key], int)
     return a, u, g, con
 
 
