@@ -65,3 +65,33 @@ def test_two_workers_give_the_one_worker_answer(tree):
     two, _ = tree_search(problem, ctx, workers=2, seed=3)
     assert one and one[0]["obj"] < 1e-6
     assert [round(s["obj"], 9) for s in one[:1]] == [round(s["obj"], 9) for s in two[:1]]
+
+
+def test_implausible_pieces_are_never_a_tiling(tree):
+    # every complete leaf of the bar ↔ square tree below eq. 3's threshold: a leaf judged implausible
+    # before eq. 1 must not solve to a tiling within the threshold, and the exact answer must pass
+    from host.dissect.approx.assemble import arrangement_report, place
+    from host.dissect.approx.optimize import implausible_pieces
+
+    problem, nodes = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    flagged, exact = 0, 0
+    for n in nodes:
+        if not (model.is_complete(problem, n) and model.complete_ok(problem, n)):
+            continue
+        T = build_terms(problem, n, partial=False)
+        lb, theta, theta_E = orientation_bound(T)
+        if lb > math.radians(15):
+            continue  # pruned by eq. 3 before the test applies
+        bad = implausible_pieces(T, theta, theta_E, 2 * math.radians(15))
+        obj, err, x = solve_geometry(T, initial_x(T, angles=theta), mode="max", max_eval=120, tol=1e-5)
+        pieces, arr = place(problem, n, T, x, pts, h)
+        simple, rep = arrangement_report(pieces, arr, [BAR["outline"], SQUARE["outline"]])
+        tiling = simple and all(r["overlap_fraction"] <= 0.02 for r in rep) and err <= math.radians(15)
+        if bad:
+            flagged += 1
+            assert not tiling
+        if tiling and err < 1e-6:
+            exact += 1
+            assert not bad
+    assert flagged >= 1 and exact >= 1

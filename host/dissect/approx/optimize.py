@@ -438,3 +438,40 @@ def _theta_E(T, a, u, g, theta):
     out = np.full(T["nE"], np.nan)
     out[T["row"][a]] = np.remainder(-p + gap / 2 + math.pi, 2 * math.pi) - math.pi
     return out
+
+
+def implausible_pieces(T, theta, thE, margin):
+    """Pieces of a complete solution that cannot be simple counter-clockwise polygons, judged
+    with eq. 3's edge directions and the targets' edge lengths.
+
+    Connectivities whose pieces wind 0, -1 or twice, or enclose negative area, can still
+    solve eq. 1 to zero error (closure and directions are met by a loop that overlaps
+    itself); they were rejected only after the costly solve, and on constructed pairs they
+    outnumber the valid leaves below the threshold about 100 to 1.  Turning number: any
+    solution within `margin`/2 of eq. 3's directions per edge (margin = twice the pruning
+    threshold) has every turn within `margin` of eq. 3's, so the number is decided unless a
+    turn comes within `margin` of ±π (a spike); such a piece is not judged by it.  Signed
+    area: the polygon of the edges |target|·(cos ψ, sin ψ), closed by its small closure gap.
+    Both are the same in every arrangement (rigid motions keep them; a mirror also reverses
+    the boundary).  Returns the list of implausible pieces ([] when eq. 3 gave no directions)."""
+    if thE is None:
+        return []
+    K = len(theta)
+    length = np.zeros(T["nE"])
+    length[T["row"]] = np.linalg.norm(T["target"], axis=1)
+    d = np.where(T["cmir"], math.pi - thE[T["crow"]], thE[T["crow"]])
+    psi = d + T["cC"][:, :K] @ theta + math.pi * (T["csign"] < 0)
+    out = []
+    for k in np.unique(T["cpiece"]):
+        sel = T["cpiece"] == k
+        p = psi[sel]
+        if not np.all(np.isfinite(p)):
+            continue
+        turn = np.remainder(np.diff(np.r_[p, p[:1]]) + math.pi, 2 * math.pi) - math.pi
+        winds_once = round(turn.sum() / (2 * math.pi)) == 1 or np.any(np.abs(turn) >= math.pi - margin)
+        v = length[T["crow"][sel]][:, None] * np.column_stack([np.cos(p), np.sin(p)])
+        q = np.vstack([[0.0, 0.0], np.cumsum(v, axis=0)])
+        area = 0.5 * float(np.sum(q[:-1, 0] * q[1:, 1] - q[1:, 0] * q[:-1, 1]))
+        if not winds_once or area <= 0:
+            out.append(int(k))
+    return out

@@ -25,7 +25,7 @@ import numpy as np
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, place
-from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
+from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, implausible_pieces, solve_geometry
 
 DEG15 = math.radians(15.0)
 EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
@@ -70,12 +70,23 @@ def prune_test(problem, node, thr, stats):
     return obj
 
 
-def evaluate_leaf(problem, node, thr, stats, ctx):
-    """Eq. 1 for a complete solution; None when its MIP bound is above thr or the result is not a tiling."""
+def leaf_bound(problem, node):
+    """(eq. 3 bound, terms, piece angles, edge directions) of a complete solution."""
     T = build_terms(problem, node, partial=False)
-    lb, angles, _ = orientation_bound(T)
+    lb, angles, thE = orientation_bound(T)
+    return lb, T, angles, thE
+
+
+def evaluate_leaf(problem, node, thr, stats, ctx, bound=None):
+    """Eq. 1 for a complete solution; None when its MIP bound is above thr, a piece cannot be a
+    simple counter-clockwise polygon (implausible_pieces), or the result is not a tiling.  `bound`: leaf_bound's
+    result when already computed."""
+    lb, T, angles, thE = bound or leaf_bound(problem, node)
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
+        return None
+    if implausible_pieces(T, angles, thE, 2 * thr):
+        stats["rejected_shape"] += 1
         return None
     stats["leaves"] += 1
     x0 = initial_x(T, angles=angles)
@@ -103,7 +114,7 @@ def _leaves_under(problem, node, limit, deadline):
 
 def _new_stats():
     return {"nodes": 0, "mip": 0, "nlp": 0, "pruned_mip": 0, "pruned_nlp": 0, "leaves": 0,
-            "rejected_overlap": 0, "frontier": 0}
+            "rejected_overlap": 0, "rejected_shape": 0, "frontier": 0}
 
 
 def expand(problem, nodes, ctx):
@@ -139,10 +150,18 @@ def expand(problem, nodes, ctx):
                 return
             if prune_test(problem, n, threshold(tau[0]), stats) is None:
                 return
-            for leaf in leaves:
+            # the block's leaves best eq. 3 bound first: its bound is cheap next to eq. 1, and the
+            # lowest bounds hold the near-exact connectivities
+            bounds = []
+            for i, leaf in enumerate(leaves):
+                if time.monotonic() > deadline:
+                    return
+                stats["mip"] += 1
+                bounds.append((leaf_bound(problem, leaf), i))
+            for b, i in sorted(bounds, key=lambda bi: (bi[0][0], bi[1])):
                 if time.monotonic() > deadline or (sols and sols[0]["obj"] < EXACT):
                     return
-                record(evaluate_leaf(problem, leaf, threshold(tau[0]), stats, ctx))
+                record(evaluate_leaf(problem, leaves[i], threshold(tau[0]), stats, ctx, bound=b))
             return
         if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
             # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
