@@ -10,9 +10,12 @@ The minimum over θ is closed-form with complex numbers:
 min_θ Σ|a - e^{iθ}b|² = Σ|a|² + Σ|b|² - 2|Σ a·conj(b)|.
 """
 import heapq
+import itertools
 import math
 
 import numpy as np
+
+from host.dissect.approx.shapes import corner_indices
 
 
 def edge_vectors(points):
@@ -70,6 +73,33 @@ def incompatibility_tables(edges, lengths, allow_flip=False):
     return tables
 
 
+def boundary_features(edges):
+    """Per shape, a boolean array over sample points: True where the boundary has a corner
+    (shapes.corner_indices on the resampled boundary; sample i is where edge i starts)."""
+    out = []
+    for e in edges:
+        f = np.zeros(len(e), bool)
+        f[corner_indices(np.cumsum(e, axis=0) - e[0])] = True
+        out.append(np.roll(f, 1))  # cumsum point i is the end of edge i, i.e. sample i+1
+    return out
+
+
+def loose_ends(features, sa, s, sb, t, L, reversed_):
+    """How many of a pair's two end correspondences have a feature on neither side.
+
+    I's start corresponds to Ĩ's start, or to Ĩ's end when Q reverses (same shape xor mirror).
+    On a straight or circular arc Q̄ does not change when an interval end slides along it, so
+    Q̄ cannot say where such an end lies; the only points the shapes themselves single out are
+    their corners.  An end anchored at a corner on at least one of its two shapes is fixed by the
+    geometry; an end anchored on neither is one arbitrary pick out of a run of equal ones."""
+    na, nb = len(features[sa]), len(features[sb])
+    a0, a1 = features[sa][s % na], features[sa][(s + L) % na]
+    b0, b1 = features[sb][t % nb], features[sb][(t + L) % nb]
+    if reversed_:
+        b0, b1 = b1, b0
+    return int(not (a0 or b0)) + int(not (a1 or b1))
+
+
 def _overlaps(sa, s, L, sb, t, Lb, n):
     if sa != sb:
         return False
@@ -77,13 +107,18 @@ def _overlaps(sa, s, L, sb, t, Lb, n):
     return any((t + j) % n in a for j in range(Lb))
 
 
-def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15)):
+def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15),
+                    end_cost=0.025):
     """All candidate correspondences with normalised incompatibility ≤ cutoff.
 
     The normalisation divides Q̄ by the RMS length of the two intervals' edge vectors
     (h·sqrt(2L)): a relative mismatch, so one cutoff serves every interval length.
-    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror), ...] sorted by Q̄}."""
+    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror, loose), ...]} sorted by
+    Q̄ + end_cost·h·loose, `loose` the pair's ends anchored at no corner (`loose_ends`): among
+    partners of (nearly) equal Q̄, the ones whose ends sit at corners come first and survive
+    the near-duplicate suppression."""
     n = [len(e) for e in edges]
+    features = boundary_features(edges)
     tables = incompatibility_tables(edges, range(lmin, lmax + 1), allow_flip)
     cands = {}
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
@@ -115,11 +150,12 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
                 if sa == sb and (s == t or _overlaps(sa, s, L, sb, t, L, n[sa])):
                     continue
                 q, m = float(Q[s, t]), bool(mirror[s, t])
-                cands.setdefault((sa, s, L), []).append((q, (sb, t), m))
+                loose = loose_ends(features, sa, s, sb, t, L, (sa == sb) != m)
+                cands.setdefault((sa, s, L), []).append((q, (sb, t), m, loose))
                 if sa != sb or s != t:
-                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m))
+                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m, loose))
     for key in cands:
-        cands[key] = sorted(cands[key])[:64]
+        cands[key] = sorted(cands[key], key=lambda c: (c[0] + end_cost * h * c[3], c[1], c[2]))[:64]
     # de-duplicate the same-shape pairs added twice, and keep only the best of partners that are
     # the same interval slid by a segment or two (near-duplicates would crowd out real alternatives)
     for key, v in cands.items():
@@ -128,7 +164,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
             sb, t = item[1]
             if item[1] in seen:
                 continue
-            if any(sb == ob and min((t - ot) % n[sb], (ot - t) % n[sb]) <= suppress for _, (ob, ot), _ in out):
+            if any(sb == ob and min((t - ot) % n[sb], (ot - t) % n[sb]) <= suppress for _, (ob, ot), _, _ in out):
                 continue
             seen.add(item[1])
             out.append(item)
@@ -136,13 +172,14 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     return cands
 
 
-def _segment_lower_bounds(cands, n, pair_cost=0.0):
-    """Per segment, a lower bound of the share of ΣQ̄ any pair covering it pays (Q̄ / 2L)."""
+def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
+    """Per segment, a lower bound of the share of the partition cost any pair covering it pays."""
     lb = [np.full(k, np.inf) for k in n]
     for (sa, s, L), lst in cands.items():
         if not lst:
             continue
-        share = (lst[0][0] + pair_cost) / (2 * L)  # a pair's cost shared by its 2L segments
+        # a pair's cost shared by its 2L segments
+        share = min(q + pair_cost + end_cost * loose for q, _, _, loose in lst) / (2 * L)
         for j in range(L):
             p = (s + j) % n[sa]
             lb[sa][p] = min(lb[sa][p], share)
@@ -150,21 +187,24 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6):
+                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
-    Enumerative branch and bound: always extend the first uncovered segment (shape 0
-    from the start of the interval covering segment 0, then the next shapes from a
-    segment following a covered one), try its intervals and their partners best first,
+    Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
+    before segment 0 in turn), then always extend the start of a free run (a free segment
+    after a covered one) that has the fewest choices left, try its intervals and their
+    partners best first,
     skip pairs above `cutoff` (poor similarity), and bound by the per-segment lower bound.
-    `pair_cost` (in units of h) is added per pair: it only breaks the many ties of straight
-    or circular boundaries (where every pairing has Q̄ = 0) towards fewer connection
-    constraints, i.e. a smaller search tree.
+    `pair_cost` (in units of h) is added per pair: it trades ΣQ̄ against the number of
+    connection constraints (a smaller search tree), and alone decides the many ties of straight
+    or circular boundaries, where every pairing has Q̄ = 0; `end_cost` per pair end anchored at
+    no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
+    the shapes' corners determine.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
-    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff)
-    seg_lb = _segment_lower_bounds(cands, n, pair_cost * h)
+    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost)
+    seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []
     covered = [np.zeros(k, bool) for k in n]
@@ -204,30 +244,48 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         for j in range(L):
             covered[sa][(s + j) % k] = v
 
-    def next_start(origin0):
+    def run_starts(origin0):
+        """Where the next interval may start: shape 0's origin before anything is placed on it,
+        else every free segment that follows a covered one (the start of a free run), on every
+        shape with something placed; (sa, None) for a shape with nothing placed yet.  None when
+        all is covered."""
+        out, untouched = [], []
         for sa in range(len(n)):
             cv = covered[sa]
             if cv.all():
                 continue
-            k = n[sa]
-            if sa == 0:
-                anchor = origin0
-            elif cv.any():
-                anchor = int(np.argmax(cv))
-            else:
-                return sa, None  # nothing placed on this shape yet: any offset
-            for i in range(k):
-                p = (anchor + i) % k
-                if not cv[p]:
-                    return sa, p
-        return None, None
+            if not cv.any():
+                if sa == 0:
+                    out.append((0, origin0))
+                else:
+                    untouched.append((sa, None))
+                continue
+            out.extend((sa, int(p)) for p in np.flatnonzero(~cv & np.roll(cv, 1)))
+        if not out and not untouched:
+            return None
+        return out or untouched[:1]
+
+    def choices_at(sa, s, cost):
+        """All (length, partner) choices for an interval starting at s that fit the free run and
+        whose partner is free, cheapest per covered segment first."""
+        top = lmin - 1
+        while top < lmax and free(sa, s, top + 1):
+            top += 1
+        out = []
+        for L in range(lmin, top + 1):
+            for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
+                paid = q + (pair_cost + end_cost * loose) * h
+                if cost + paid < worst() and free(sb, t, L):
+                    out.append((paid / (2 * L), L, q, sb, t, mirror, paid))
+        out.sort()
+        return out
 
     def rec(cost, origin0):
         state["nodes"] += 1
         if state["nodes"] > state["limit"]:
             return
-        sa, p = next_start(origin0)
-        if sa is None:
+        starts = run_starts(origin0)
+        if starts is None:
             if len(pairs) >= min_pairs:
                 heapq.heappush(best, (-cost, len(best), list(pairs)))
                 if len(best) > keep:
@@ -235,20 +293,18 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         if len(pairs) >= max_pairs:
             return
-        # an unanchored shape: the interval covering its segment 0 starts within lmax before it
-        starts = [(-o) % n[sa] for o in range(lmax)] if p is None else [p]
-        for s in starts:
-            top = lmin - 1
-            while top < lmax and free(sa, s, top + 1):
-                top += 1
-            # all (length, partner) choices, cheapest per covered segment first
-            choices = []
-            for L in range(lmin, top + 1):
-                for q, (sb, t), mirror in cands.get((sa, s, L), [])[:max_partners]:
-                    choices.append(((q + pair_cost * h) / (2 * L), L, q, sb, t, mirror))
-            choices.sort()
-            for _, L, q, sb, t, mirror in choices:
-                c2 = cost + q + pair_cost * h
+        if starts[0][1] is None:
+            # an unanchored shape: the interval covering its segment 0 starts within lmax before it
+            sa = starts[0][0]
+            options = [(sa, s, choices_at(sa, s, cost)) for s in ((-o) % n[sa] for o in range(lmax))]
+        else:
+            # the free run start with the fewest choices (exact cover's most-constrained-first rule):
+            # a run that nothing can fill ends the branch at once instead of after the rest is tiled
+            sa, s, ch = min(((sa, s, choices_at(sa, s, cost)) for sa, s in starts), key=lambda o: len(o[2]))
+            options = [(sa, s, ch)]
+        for sa, s, choices in options:
+            for _, L, q, sb, t, mirror, paid in choices:
+                c2 = cost + paid
                 if c2 >= worst():
                     continue
                 mark(sa, s, L, True)
@@ -280,3 +336,227 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         res.append(p)
     return res
 
+
+
+def groups_from_pairs(partition):
+    """Two-shape partitions ((sa, s, L), (sb, t, L), Q̄, mirror) as model.py's groups: the second
+    interval is -Rev(R(θ)·) of the first on the same shape, R(θ)· on the other (one more
+    reversal and a mirror when `mirror`)."""
+    out = []
+    for ia, ib, q, mirror in partition:
+        same = ia[0] == ib[0]
+        out.append({"members": [{"shape": ia[0], "start": ia[1], "len": ia[2], "rev": False, "mir": False},
+                                {"shape": ib[0], "start": ib[1], "len": ib[2], "rev": same != bool(mirror),
+                                 "mir": bool(mirror)}],
+                    "q": float(q)})
+    return out
+
+
+def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
+    """Candidate members for groups of three or more shapes: for every interval X = (shape, start, L)
+    and every (shape', rev), the best intervals Y with min_θ ||X - N(R(θ)Y)|| (N = -Rev when rev)
+    normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
+    interval slid by ≤ `suppress` segments) dropped.  Unlike two shapes, a member on another
+    shape can be reversed (it is external to a dissection interval adjacent to the root's) and
+    one on the same shape need not be (two adjacencies away from the root's).
+    Returns {(sa, s, L): {(sb, rev): [(Q̄, t), …]}}."""
+    z = [e[:, 0] + 1j * e[:, 1] for e in edges]
+    n = [len(e) for e in edges]
+    out = {}
+    for L in range(lmin, lmax + 1):
+        sq = [_window_sum(np.abs(zz) ** 2, L) for zz in z]
+        for sa in range(len(z)):
+            for sb in range(len(z)):
+                for rev in (False, True):
+                    C = _cross_sums(z[sa], z[sb], L, reverse=rev)
+                    Q = np.sqrt(np.maximum(sq[sa][:, None] + sq[sb][None, :] - 2 * np.abs(C), 0))
+                    rel = Q / (h * np.sqrt(2 * L))
+                    for s_ in range(n[sa]):
+                        picked = []
+                        for t in np.argsort(Q[s_]):
+                            t = int(t)
+                            if rel[s_, t] > cutoff or len(picked) >= per_form:
+                                break
+                            if sa == sb and (s_ == t or _overlaps(sa, s_, L, sb, t, L, n[sa])):
+                                continue
+                            if any(min((t - u) % n[sb], (u - t) % n[sb]) <= suppress for _, u in picked):
+                                continue
+                            picked.append((float(Q[s_, t]), t))
+                        if picked:
+                            out.setdefault((sa, s_, L), {})[(sb, rev)] = picked
+    return out
+
+
+def group_templates(A, max_beta=3):
+    """The members of tree-shaped groups (model.py) whose dissection intervals form a path
+    β_1 … β_n, n ≤ max_beta: β_i is adjacent to β_i+1 in arrangement x_i (x_i ≠ x_i+1, one
+    connection per arrangement) and external in all others, reversed when i is even.  Each
+    template is a sorted tuple of (shape, reversed) per member; paths cover every group of up
+    to three β's (a tree with four or more could branch, and is not generated)."""
+    out = set()
+    for n_beta in range(1, max_beta + 1):
+        for xs in itertools.product(range(A), repeat=n_beta - 1):
+            if any(a == b for a, b in zip(xs, xs[1:])):
+                continue
+            members = []
+            for i in range(n_beta):
+                used = {xs[j] for j in (i - 1, i) if 0 <= j < len(xs)}
+                members += [(a, i % 2 == 1) for a in range(A) if a not in used]
+            out.add(tuple(sorted(members)))
+    return sorted(out, key=lambda t: (len(t), t))
+
+
+def group_options(cands, root, templates):
+    """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members): each
+    template with the root in each of its members on shape sa, the others' reversal relative
+    to the root's, each filled from the root's best candidates of that (shape, reversal)."""
+    sa, s, L = root
+    cand = cands.get(root, {})
+    out, seen = [], set()
+    for tpl in templates:
+        roles = {r for a, r in tpl if a == sa}
+        for root_rev in roles:
+            rest = list(tpl)
+            rest.remove((sa, root_rev))
+            rel = [(a, r != root_rev) for a, r in rest]
+            for combo in itertools.product(*[cand.get(k, []) for k in rel]):
+                ms = [(sa, s, L, False)] + [(a, t, L, r) for (a, r), (_, t) in zip(rel, combo)]
+                key = frozenset(m for m in ms)
+                if len(key) < len(ms) or key in seen:
+                    continue
+                seen.add(key)
+                out.append((sum(q for q, _ in combo), ms))
+    out.sort(key=lambda o: o[0])
+    return out
+
+
+def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, node_limit=20000,
+                          group_cost=0.05, max_options=12, pool=400):
+    """Partitions of all boundaries of three or more shapes into corresponding groups minimising
+    Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
+
+    A branch and bound like best_partitions': extend the most constrained gap (next_start), try
+    the intervals there as roots of their cheapest `max_options` groups (of the best `pool`)
+    whose members are all free.  `group_cost` (units of h, per member but the root) breaks the
+    ties of straight boundaries towards fewer groups.  Returns up to `keep`
+    partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
+    "mir"}], "q": cost}."""
+    A = len(edges)
+    n = [len(e) for e in edges]
+    cands = form_candidates(edges, lmin, lmax, h, cutoff)
+    templates = group_templates(A)
+    covered = [0] * A  # bit masks of covered segments per shape
+    best, chosen = [], []
+    state = {"nodes": 0, "limit": node_limit, "found": 0}
+
+    def worst():
+        return -best[0][0] if len(best) >= keep else np.inf
+
+    def mask(a, t, L):
+        m = ((1 << L) - 1) << t
+        return (m | (m >> n[a])) & ((1 << n[a]) - 1)
+
+    def gaps(a):
+        """(start, length) of the uncovered runs of a shape that has covered segments."""
+        cv = covered[a]
+        k = n[a]
+        first = (cv & -cv).bit_length() - 1
+        out, run = [], 0
+        for i in range(1, k + 1):
+            p = (first + i) % k
+            if (cv >> p) & 1:
+                if run:
+                    out.append(((p - run) % k, run))
+                run = 0
+            else:
+                run += 1
+        return out
+
+    def gaps_ok(a):
+        return not covered[a] or all(g >= lmin for _, g in gaps(a))
+
+    def next_start(origin0):
+        """The next interval's start and its gap length: the smallest gap of any shape (the most
+        constrained: a gap shorter than 2·lmin takes exactly one interval), shape 0's origin at
+        first, a shape with nothing covered last (start None: any offset)."""
+        if not any(covered):
+            return 0, origin0, n[0]
+        runs = [(g, a, st) for a in range(A) if covered[a] for st, g in gaps(a)]
+        if runs:
+            g, a, st = min(runs)
+            return a, st, g
+        for a in range(A):
+            if not covered[a]:
+                return a, None, n[a]
+        return None, None, 0
+
+    cache = {}
+
+    def options(a, s, L):
+        """The root's cheapest groups whose members do not overlap, with their masks per shape."""
+        if (a, s, L) not in cache:
+            opts = []
+            for q, ms in group_options(cands, (a, s, L), templates)[:pool]:
+                masks = [0] * A
+                ok = True
+                for x, t, L_, _ in ms:
+                    m = mask(x, t, L_)
+                    ok = ok and not masks[x] & m
+                    masks[x] |= m
+                if ok:
+                    opts.append((q + group_cost * h * (len(ms) - 1), ms, masks))
+            cache[(a, s, L)] = opts
+        return cache[(a, s, L)]
+
+    def rec(cost, origin0):
+        state["nodes"] += 1
+        if state["nodes"] > state["limit"]:
+            return
+        a, p, gap = next_start(origin0)
+        if a is None:
+            state["found"] += 1
+            heapq.heappush(best, (-cost, state["found"], list(chosen)))
+            if len(best) > keep:
+                heapq.heappop(best)
+            return
+        if len(chosen) >= max_groups:
+            return
+        starts = [(-o) % n[a] for o in range(lmax)] if p is None else [p]
+        for s in starts:
+            opts = []
+            for L in range(lmin, min(lmax, gap) + 1):
+                if L != gap and gap - L < lmin:
+                    continue  # the rest of the gap could take no interval
+                if not covered[a] & mask(a, s, L):
+                    # the cheapest groups that still fit: a fixed cut of the pool would leave the
+                    # last gaps with no group whose members all land on free segments
+                    fit = (o for o in options(a, s, L) if not any(covered[x] & o[2][x] for x in range(A)))
+                    opts += itertools.islice(fit, max_options)
+            opts.sort(key=lambda o: o[0] / (len(o[1]) * o[1][0][2]))  # cheapest per covered segment first
+            for q, ms, masks in opts:
+                if cost + q >= worst() or any(covered[x] & masks[x] for x in range(A)):
+                    continue
+                for x in range(A):
+                    covered[x] |= masks[x]
+                if all(gaps_ok(x) for x in range(A) if masks[x]):
+                    chosen.append((q, ms))
+                    rec(cost + q, origin0)
+                    chosen.pop()
+                for x in range(A):
+                    covered[x] &= ~masks[x]
+                if state["nodes"] > state["limit"]:
+                    return
+
+    share = max(1, node_limit // lmax)
+    for o in range(0, -lmax, -1):
+        state["nodes"], state["limit"] = 0, share
+        rec(0.0, o % n[0])
+    seen, res = set(), []
+    for c, _, part in sorted(((-c, i, p) for c, i, p in best), key=lambda r: (r[0], r[1])):
+        key = frozenset(frozenset(m[:3] for m in ms) for _, ms in part)
+        if key in seen:
+            continue
+        seen.add(key)
+        res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": False} for x, t, L, r in ms],
+                     "q": q} for q, ms in part])
+    return res

@@ -13,10 +13,10 @@ from shapely.geometry import Point, Polygon
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
-from host.dissect.approx.correspond import best_partitions, edge_vectors
+from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import tree_search
-from host.dissect.approx.shapes import CORNER_TURN_DEG, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
+from host.dissect.approx.shapes import CORNER_TURN_DEG, arc_lengths, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
 from host.errors import InputError, JobFailed
 
 FORMAT = "kerf.approx-dissection/1"
@@ -30,6 +30,7 @@ def discretise(shapes, segments):
     counts = segment_counts(shapes, segments)
     h0 = sum(perimeter(s["outline"]) for s in shapes) / sum(counts)
     arcs = shared_arc_counts([s["outline"] for s in shapes], counts, h0)
+    counts, arcs = equal_parity(counts, arcs)
     res = [resample_at_corners(s["outline"], n, counts=a) for s, n, a in zip(shapes, counts, arcs)]
     pts = [p for p, _ in res]
     counts = [len(p) for p in pts]
@@ -53,8 +54,7 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
         if len(c) == 0:
             per_shape.append(None)
             continue
-        closed = np.vstack([pts, pts[:1]])
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        cum = arc_lengths(pts)
         per_shape.append(np.array([(cum[c[(i + 1) % len(c)]] - cum[c[i]]) % cum[-1] or cum[-1] for i in range(len(c))]))
     flat = sorted((L, a, i) for a, ls in enumerate(per_shape) if ls is not None for i, L in enumerate(ls))
     out = [None if ls is None else np.zeros(len(ls), int) for ls in per_shape]
@@ -67,6 +67,32 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
             group = []
         group.append(item)
     return out
+
+
+def equal_parity(counts, arcs):
+    """Segment counts (and arc counts) with one parity on every shape.
+
+    In arrangement α every dissection interval β is external (one member on shape α) or
+    adjacent to another (the two pair up), so shape α's segments number Σ_β L_β minus an even
+    count: all shapes' counts have the parity of Σ_β L_β, and boundaries whose counts differ
+    in parity have no partition into corresponding intervals at all (most often with three
+    shapes, whose groups cannot absorb an odd difference).  A shape of the minority parity
+    gets one more segment, on its longest arc whose count no other shape shares (the shared
+    counts are the arcs an exact dissection maps onto each other)."""
+    totals = [int(sum(a)) if a is not None else n for n, a in zip(counts, arcs)]
+    odd = sum(t % 2 for t in totals)
+    parity = 1 if odd * 2 > len(totals) else 0
+    counts, arcs = list(counts), [None if a is None else a.copy() for a in arcs]
+    for i, t in enumerate(totals):
+        if t % 2 == parity:
+            continue
+        if arcs[i] is None:
+            counts[i] += 1
+            continue
+        others = {int(k) for j, a in enumerate(arcs) if j != i and a is not None for k in a}
+        own = [j for j in range(len(arcs[i])) if int(arcs[i][j]) not in others] or list(range(len(arcs[i])))
+        arcs[i][max(own, key=lambda j: arcs[i][j])] += 1
+    return counts, arcs
 
 
 def refined_points(shapes, counts, arcs, r):
@@ -119,27 +145,35 @@ def _high_res_x(T_lo, x_lo, T_hi, r):
 def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, weights=None,
             segments=96, refine_factor=2, min_width=0.0, prune=True, partitions=4, lmin=None, lmax=None,
             node_limit=2_000_000, log=None, correspondences=None):
-    """correspondences: optional fixed partitions (lists of ((shape, start, len), (shape, start, len), Q̄, mirror)
-    in search-resolution segments) instead of the §5.1 search — for constructed pairs whose answer is known."""
+    """correspondences: optional fixed partitions in search-resolution segments instead of the §5.1
+    search — for constructed cases whose answer is known.  Two shapes: lists of pairs
+    ((shape, start, len), (shape, start, len), Q̄, mirror); more: lists of correspond.py groups.
+
+    Three or more shapes go through the same pipeline with one arrangement per shape (the
+    issue's item beyond the paper; model.py describes the groups that replace pairs)."""
     t0 = time.monotonic()
     deadline = t0 + time_limit
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
-    if len(shapes) != 2:
-        raise NotImplementedError("approximate dissection of more than two shapes is not implemented yet "
-                                  "(the connection constraints of three or more arrangements are trees, not chains)")
+    if len(shapes) < 2:
+        raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
     pts_lo, h, arcs = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
     lo, hi = interval_limits(counts, K, lmin, lmax)
     if correspondences is not None:
-        parts = correspondences
-    else:
+        parts = correspondences if len(shapes) > 2 else [groups_from_pairs(p) for p in correspondences]
+    elif len(shapes) == 2:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces;
-        # fewer than that rarely cover a naturalistic boundary at the search resolution)
-        parts = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                node_limit=20000)
+        # fewer than that rarely cover a naturalistic boundary at the search resolution).  Each
+        # constraint costs 0.3 h on top of its Q̄ (a typical good pair's Q̄ on a naturalistic pair):
+        # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search
+        parts = [groups_from_pairs(p) for p in best_partitions(
+            edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
+            node_limit=20000, pair_cost=0.3)]
+    else:
+        parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions)
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")

@@ -34,7 +34,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
     edges: per-shape target edge arrays at that resolution (default: the problem's).
     Returns a dict of arrays describing the optimisation problem."""
     edges = problem["edges"] if edges is None else edges
-    K = problem["K"]
+    n_theta = problem["n_theta"]
     cons = problem["constraints"]
     ivs = problem["intervals"]
     offs, off = [], 0
@@ -43,13 +43,14 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
         off += con["len"] * scale
     nE = off
     placed = {problem["order"][d] for d in range(node["depth"])}
-    unplaced = [c for c in range(len(cons)) if c not in placed] if partial else []
-    ang_of_free = {c: K + i for i, c in enumerate(unplaced)}
-    n_ang = K + len(unplaced)
+    # eq. 4's G̃: every member of an unplaced group but its root gets a free angle θ̂
+    free = [(c, m) for c in range(len(cons)) if c not in placed for m in cons[c]["members"][1:]] if partial else []
+    ang_of_free = {m: n_theta + i for i, (_, m) in enumerate(free)}
+    unplaced = {c for c, _ in free}
+    n_ang = n_theta + len(free)
     ext = {}  # (alpha, interval) -> form
-    for bi, (c, k) in enumerate(node["betas"]):
-        for alpha in (0, 1):
-            cn = node["conn"][bi][alpha]
+    for bi in range(len(node["betas"])):
+        for alpha, cn in enumerate(node["conn"][bi]):
             if cn is not None and cn[0] == "e":
                 ext[(alpha, cn[1])] = node["form"][bi][alpha]
     rows, signs, mirs, coefs, targets, wts, alphas = [], [], [], [], [], [], []
@@ -58,16 +59,14 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
         L = iv["len"] * scale
         if c in placed:
             form = ext[(alpha, iv_id)]
-            coef = list(form[2]) + [0] * (n_ang - K)
-        elif c in ang_of_free:
-            con = cons[c]
-            if iv_id == con["I"]:
+            coef = list(form[2]) + [0] * (n_ang - n_theta)
+        elif c in unplaced:
+            coef = [0] * n_ang
+            if iv_id == cons[c]["I"]:
                 form = (False, False, ())
-                coef = [0] * n_ang
-            else:  # eq. 4's G̃: -Rev(R(θ̂)E) on the same shape, R(θ̂)E otherwise (mirrored: one more reversal)
-                form = (con["same"] != con["mirror"], con["mirror"], ())
-                coef = [0] * n_ang
-                coef[ang_of_free[c]] = 1
+            else:  # N_m(R(θ̂) M^mir E): the member's flags (two shapes: -Rev on the same shape)
+                form = (iv["rev"], iv["mir"], ())
+                coef[ang_of_free[iv_id]] = 1
         else:
             continue
         n_a = len(edges[alpha])
@@ -88,7 +87,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
                 crow.append(j)
                 csign.append(s)
                 cmir.append(form[1])
-                ccoef.append(list(form[2]) + [0] * (n_ang - K))
+                ccoef.append(list(form[2]) + [0] * (n_ang - n_theta))
                 cpiece.append(k)
     gaps = []
     if partial and node["depth"] < problem["M"]:
@@ -101,7 +100,7 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
             "crow": np.array(crow, int), "csign": np.array(csign), "cmir": np.array(cmir, bool),
             "cC": np.array(ccoef, float).reshape(len(crow), n_ang), "cpiece": np.array(cpiece, int),
             "pieces": [k for k in range(len(node["pieces"]))], "gaps": np.array(gaps, int),
-            "free_angles": unplaced}
+            "free_angles": free}
 
 
 def _apply(E, ang, row, sign, mir, C):
@@ -311,6 +310,15 @@ def initial_x(T, angles=None, E=None):
         tz = T["target"][sel, 0] + 1j * T["target"][sel, 1]
         vz = v[:, 0] + 1j * v[:, 1]
         x[iA + col] = float(np.angle(np.sum(tz * np.conj(vz))))
+    # potential intervals p̂ share each open piece's closure residual: a feasible start, without
+    # which SLSQP's first steps can leave the basin and a pruning test stop far above the bound
+    if len(T["gaps"]):
+        Ex, ang, _, _ = _unpack(x, T)
+        b, _ = _apply(Ex, ang, T["crow"], T["csign"], T["cmir"], T["cC"])
+        res = np.zeros((int(max(T["cpiece"].max(initial=-1), T["gaps"].max())) + 1, 2))
+        np.add.at(res, T["cpiece"], b)
+        share = np.bincount(T["gaps"], minlength=len(res))
+        x[iG:it] = (-res[T["gaps"]] / share[T["gaps"]][:, None]).ravel()
     return x
 
 
@@ -319,55 +327,151 @@ def orientation_bound(T, time_limit=5.0):
 
     ψ_i = π·[rev] + (π - θE_j if mirrored else θE_j) + C_i·θ; θE one angle per E row.
     Only placed constraints' terms are used (the free θ̂ columns are dropped), as in §6.1.
-    Returns (lower bound on the max angular error, piece angles, θE)."""
+    Each E row of a placed constraint appears in exactly two terms (its intervals on both
+    shapes), so θE is eliminated in closed form: the best θE halves the two terms'
+    disagreement D_r = δ_r - g_c·θ, which leaves one wrap integer per constraint instead of
+    one per term (K + M + 1 variables instead of ~3 per edge, the same optimum):
+    t ≥ spread_c/4 + |mid_c - g_c·θ + 2πm_c|/2, with mid_c and spread_c the centre and
+    width of the smallest arc holding constraint c's δ_r.  This equals eq. 3's bound
+    whenever that is below 45° and is never smaller, so the pruning decisions at
+    thresholds ≤ 15° are exactly eq. 3's.
+    Returns (lower bound on the max angular error, piece angles, θE per E row — NaN for
+    rows of unplaced constraints — or None)."""
     K = T["n_ang"] - len(T["free_angles"])
-    keep = ~np.any(T["C"][:, K:] != 0, axis=1) if T["C"].shape[1] > K else np.ones(len(T["row"]), bool)
-    # also drop the unplaced constraints' root terms (identity forms on free E rows)
-    placed_rows = set(T["crow"].tolist())
-    keep &= np.array([r in placed_rows for r in T["row"]], bool) if len(T["row"]) else keep
-    idx = np.nonzero(keep)[0]
-    if len(idx) == 0:
+    pairs = _placed_term_pairs(T, K)
+    if pairs is None:
         return 0.0, np.zeros(K), None
-    rows_used = sorted(set(T["row"][idx].tolist()))
-    col_of_row = {r: i for i, r in enumerate(rows_used)}
-    nR, m = len(rows_used), len(idx)
-    nv = nR + K + m + 1  # θE, θ, n, t
+    a, u, g, con = pairs
+    groups = [np.nonzero(con == c)[0] for c in np.unique(con)]
+    mids, spreads, gs = [], [], []
+    for grp in groups:
+        mid, spread = _covering_arc(u[grp])
+        mids.append(mid)
+        spreads.append(spread)
+        gs.append(g[grp[0]])
+    mids, spreads, G = np.array(mids), np.array(spreads), np.array(gs).reshape(len(groups), K)
+    m = len(groups)
+    nv = K + m + 1  # θ, m_c, t
     it = nv - 1
-    A_rows, lo, hi = [], [], []
-    phi_t = np.arctan2(T["target"][idx, 1], T["target"][idx, 0])
-    for q, i in enumerate(idx):
-        rev = T["sign"][i] < 0
-        mirr = T["mir"][i]
-        const = math.pi * (int(rev) + int(mirr))
-        a = np.zeros(nv)
-        # φ - ψ + 2πn = φ - const - σθE - Cθ + 2πn
-        a[col_of_row[T["row"][i]]] = 1.0 if mirr else -1.0
-        a[nR:nR + K] = -T["C"][i, :K]
-        a[nR + K + q] = 2 * math.pi
-        r1 = a.copy()
-        r1[it] = -1.0  # (φ - const + lin) - t ≤ 0  ->  lin - t ≤ const - φ
-        A_rows.append(r1)
-        lo.append(-np.inf)
-        hi.append(const - phi_t[q])
-        r2 = -a
-        r2[it] = -1.0
-        A_rows.append(r2)
-        lo.append(-np.inf)
-        hi.append(phi_t[q] - const)
-    A = np.array(A_rows)
+    # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
+    core = np.hstack([-G, 2 * math.pi * np.eye(m), np.zeros((m, 1))]) / 2
+    A = np.vstack([core, -core])
+    A[:, it] = -1.0
+    hi = np.concatenate([-mids / 2 - spreads / 4, mids / 2 - spreads / 4])
+    wrap = np.abs(G).sum(1) / 2 + 2
     c = np.zeros(nv)
     c[it] = 1.0
-    lb = np.concatenate([np.full(nR, -math.pi), np.full(K, -math.pi), np.full(m, -4), [0]])
-    ub = np.concatenate([np.full(nR, math.pi), np.full(K, math.pi), np.full(m, 4), [math.pi]])
-    integrality = np.concatenate([np.zeros(nR + K), np.ones(m), [0]])
-    res = milp(c, constraints=LinearConstraint(A, lo, hi), integrality=integrality, bounds=Bounds(lb, ub),
+    lb = np.concatenate([np.full(K, -math.pi), -wrap, [0]])
+    ub = np.concatenate([np.full(K, math.pi), wrap, [math.pi]])
+    integrality = np.concatenate([np.zeros(K), np.ones(m), [0]])
+    res = milp(c, constraints=LinearConstraint(A, -np.inf, hi), integrality=integrality, bounds=Bounds(lb, ub),
                options={"time_limit": time_limit, "disp": False})
-    if res.x is None:
-        bound = getattr(res, "mip_dual_bound", None)
-        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
     bound = getattr(res, "mip_dual_bound", None)
+    if res.x is None:
+        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
     lbv = float(res.x[it]) if res.status == 0 else float(bound if bound is not None else 0.0)
-    thE = np.zeros(T["nE"])
-    for r, i in col_of_row.items():
-        thE[r] = res.x[i]
-    return lbv, res.x[nR:nR + K], thE
+    theta = res.x[:K]
+    return lbv, theta, _theta_E(T, a, u, g, theta)
+
+
+def _term_phase(T):
+    """Per term: (σ, φ - c) of eq. 3 — σ = +1 mirrored, -1 not; φ the target's direction; c = π·([rev] + [mirrored])."""
+    sig = np.where(T["mir"], 1.0, -1.0)
+    phase = np.arctan2(T["target"][:, 1], T["target"][:, 0]) - math.pi * ((T["sign"] < 0).astype(float) + T["mir"])
+    return sig, phase
+
+
+def _placed_term_pairs(T, K):
+    """Every pair of terms sharing an E row of a placed constraint: (first term, u, g, pair group).
+
+    u_r = σ_j(φ_j - c_j) - σ_k(φ_k - c_k) and g_r = σ_j C_j - σ_k C_k, so the pair's
+    disagreement is u_r - g_r·θ.  Two shapes give one pair per row (its intervals I and J);
+    a group of m corresponding intervals (three or more shapes) gives m(m-1)/2, and a row's
+    least max error is half the largest pairwise disagreement, so the bound stays eq. 3's.
+    Members keep one order on every row of a constraint (terms are built interval by
+    interval), so a pair group (constraint, j, k) has one g.  None when no constraint is placed."""
+    keep = np.isin(T["row"], np.unique(T["crow"]))
+    if T["C"].shape[1] > K:
+        keep &= ~np.any(T["C"][:, K:] != 0, axis=1)
+    idx = np.nonzero(keep)[0]
+    if len(idx) == 0:
+        return None
+    idx = idx[np.argsort(T["row"][idx], kind="stable")]  # per row: its intervals' terms in interval order
+    rows = T["row"][idx]
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    ends = np.r_[starts[1:], len(idx)]
+    con_of_row = np.searchsorted(np.asarray(T["offs"]), rows[starts], side="right") - 1
+    a, b, key = [], [], []
+    for s0, e0, c in zip(starts, ends, con_of_row):
+        m = e0 - s0
+        for j in range(m):
+            for k in range(j + 1, m):
+                a.append(idx[s0 + j])
+                b.append(idx[s0 + k])
+                key.append((int(c), j, k))
+    a, b = np.array(a, int), np.array(b, int)
+    sig, phase = _term_phase(T)
+    u = sig[a] * phase[a] - sig[b] * phase[b]
+    g = sig[a, None] * T["C"][a, :K] - sig[b, None] * T["C"][b, :K]
+    ids = {k: i for i, k in enumerate(sorted(set(key)))}
+    con = np.array([ids[k] for k in key], int)
+    return a, u, g, con
+
+
+def _covering_arc(angles):
+    """(centre, width) of the smallest arc of the circle holding all angles."""
+    a = np.sort(np.mod(angles, 2 * math.pi))
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * math.pi]]))
+    k = int(np.argmax(gaps))  # the arc starts after the largest gap
+    width = 2 * math.pi - gaps[k]
+    return a[(k + 1) % len(a)] + width / 2, width
+
+
+def _theta_E(T, a, u, g, theta):
+    """θE of eq. 3 for piece angles θ: each row's angle halfway between what its two terms ask for.
+
+    σ_I R_I = p + θE with p = σ_I(φ_I - c_I - C_I·θ) and the pair's gap D = u - g·θ, so θE = -p + D/2."""
+    sig, phase = _term_phase(T)
+    K = len(theta)
+    p = sig[a] * (phase[a] - T["C"][a, :K] @ theta)
+    gap = np.remainder(u - g @ theta + math.pi, 2 * math.pi) - math.pi
+    out = np.full(T["nE"], np.nan)
+    out[T["row"][a]] = np.remainder(-p + gap / 2 + math.pi, 2 * math.pi) - math.pi
+    return out
+
+
+def implausible_pieces(T, theta, thE, margin):
+    """Pieces of a complete solution that cannot be simple counter-clockwise polygons, judged
+    with eq. 3's edge directions and the targets' edge lengths.
+
+    Connectivities whose pieces wind 0, -1 or twice, or enclose negative area, can still
+    solve eq. 1 to zero error (closure and directions are met by a loop that overlaps
+    itself); they were rejected only after the costly solve, and on constructed pairs they
+    outnumber the valid leaves below the threshold about 100 to 1.  Turning number: any
+    solution within `margin`/2 of eq. 3's directions per edge (margin = twice the pruning
+    threshold) has every turn within `margin` of eq. 3's, so the number is decided unless a
+    turn comes within `margin` of ±π (a spike); such a piece is not judged by it.  Signed
+    area: the polygon of the edges |target|·(cos ψ, sin ψ), closed by its small closure gap.
+    Both are the same in every arrangement (rigid motions keep them; a mirror also reverses
+    the boundary).  Returns the list of implausible pieces ([] when eq. 3 gave no directions)."""
+    if thE is None:
+        return []
+    K = len(theta)
+    length = np.zeros(T["nE"])
+    length[T["row"]] = np.linalg.norm(T["target"], axis=1)
+    d = np.where(T["cmir"], math.pi - thE[T["crow"]], thE[T["crow"]])
+    psi = d + T["cC"][:, :K] @ theta + math.pi * (T["csign"] < 0)
+    out = []
+    for k in np.unique(T["cpiece"]):
+        sel = T["cpiece"] == k
+        p = psi[sel]
+        if not np.all(np.isfinite(p)):
+            continue
+        turn = np.remainder(np.diff(np.r_[p, p[:1]]) + math.pi, 2 * math.pi) - math.pi
+        winds_once = round(turn.sum() / (2 * math.pi)) == 1 or np.any(np.abs(turn) >= math.pi - margin)
+        v = length[T["crow"][sel]][:, None] * np.column_stack([np.cos(p), np.sin(p)])
+        q = np.vstack([[0.0, 0.0], np.cumsum(v, axis=0)])
+        area = 0.5 * float(np.sum(q[:-1, 0] * q[1:, 1] - q[1:, 0] * q[:-1, 1]))
+        if not winds_once or area <= 0:
+            out.append(int(k))
+    return out

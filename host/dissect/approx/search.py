@@ -8,6 +8,10 @@ topologically valid solution.  Leaves are evaluated with eq. 1 (MIP warm start, 
 NLP).  While the depth-M/2 level is generated, the levels above it are filtered with the
 orientation MIP alone (its bound only grows with depth, so this removes exactly nodes
 whose descendants the M/2 test would remove) — the schedule's frontier, reached sooner.
+The depth-M/2 tests run in the worker processes (each on its round-robin share) and may
+take half the time left; nodes they did not reach are expanded after the tested ones.  When
+the M/2 level is too large to generate (frontier_limit), the frontier is the last complete
+level above it and each worker runs the M/2 tests when its expansion reaches depth M/2.
 The surviving frontier is expanded best bound first; an exact answer
 (objective 0) ends the search.  The threshold is min(15°, 1.5·τ_min), τ_min the best max angular error so far
 (kept per worker, so the result depends only on the seed and the worker count unless the
@@ -21,10 +25,13 @@ import numpy as np
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, place
-from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
+from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, implausible_pieces, solve_geometry
 
 DEG15 = math.radians(15.0)
 EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
+# SLSQP evaluations for the eq. 4–5 pruning test (~10 ms each at M/2 on dog ↔ bone): of 17
+# depth-M/2 nodes that 200 evaluations keep at 15°, 60 wrongly prune 1 and 30 prune 7
+PRUNE_EVALS = 60
 
 
 def threshold(tau_min):
@@ -56,19 +63,30 @@ def prune_test(problem, node, thr, stats):
     stats["nlp"] += 1
     x0 = initial_x(T, angles=angles)
     obj, err, _ = solve_geometry(T, x0, mode="max", S_left=problem["S"] - len(node["betas"]),
-                               L_max=l_max_bound(problem), max_eval=60, tol=1e-5, stop_below=thr)
+                               L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr)
     if err > thr + 1e-6:
         stats["pruned_nlp"] += 1
         return None
     return obj
 
 
-def evaluate_leaf(problem, node, thr, stats, ctx):
-    """Eq. 1 for a complete solution; None when its MIP bound is above thr or the result is not a tiling."""
+def leaf_bound(problem, node):
+    """(eq. 3 bound, terms, piece angles, edge directions) of a complete solution."""
     T = build_terms(problem, node, partial=False)
-    lb, angles, _ = orientation_bound(T)
+    lb, angles, thE = orientation_bound(T)
+    return lb, T, angles, thE
+
+
+def evaluate_leaf(problem, node, thr, stats, ctx, bound=None):
+    """Eq. 1 for a complete solution; None when its MIP bound is above thr, a piece cannot be a
+    simple counter-clockwise polygon (implausible_pieces), or the result is not a tiling.  `bound`: leaf_bound's
+    result when already computed."""
+    lb, T, angles, thE = bound or leaf_bound(problem, node)
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
+        return None
+    if implausible_pieces(T, angles, thE, 2 * thr):
+        stats["rejected_shape"] += 1
         return None
     stats["leaves"] += 1
     x0 = initial_x(T, angles=angles)
@@ -96,7 +114,7 @@ def _leaves_under(problem, node, limit, deadline):
 
 def _new_stats():
     return {"nodes": 0, "mip": 0, "nlp": 0, "pruned_mip": 0, "pruned_nlp": 0, "leaves": 0,
-            "rejected_overlap": 0, "frontier": 0}
+            "rejected_overlap": 0, "rejected_shape": 0, "frontier": 0}
 
 
 def expand(problem, nodes, ctx):
@@ -132,11 +150,23 @@ def expand(problem, nodes, ctx):
                 return
             if prune_test(problem, n, threshold(tau[0]), stats) is None:
                 return
-            for leaf in leaves:
+            # the block's leaves best eq. 3 bound first: its bound is cheap next to eq. 1, and the
+            # lowest bounds hold the near-exact connectivities
+            bounds = []
+            for i, leaf in enumerate(leaves):
+                if time.monotonic() > deadline:
+                    return
+                stats["mip"] += 1
+                bounds.append((leaf_bound(problem, leaf), i))
+            for b, i in sorted(bounds, key=lambda bi: (bi[0][0], bi[1])):
                 if time.monotonic() > deadline or (sols and sols[0]["obj"] < EXACT):
                     return
-                record(evaluate_leaf(problem, leaf, threshold(tau[0]), stats, ctx))
+                record(evaluate_leaf(problem, leaves[i], threshold(tau[0]), stats, ctx, bound=b))
             return
+        if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
+            # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
+            if prune_test(problem, n, threshold(tau[0]), stats) is None:
+                return
         for ch in model.children(problem, n):
             dfs(ch)
 
@@ -198,31 +228,57 @@ def tree_search(problem, ctx, workers=1, seed=0):
     front = frontier(problem, d1, t_now + 0.4 * max(0.0, ctx["deadline"] - t_now), ctx["frontier_limit"],
                      prune=ctx["prune"], stats=stats)
     stats["frontier"] = len(front)
+    ctx["front_depth"] = front[0]["depth"] if front else d1
     rng = np.random.default_rng(seed)
     tie = rng.permutation(len(front))
-    if ctx["prune"]:
-        kept = []
-        for i, n in enumerate(front):
-            if time.monotonic() > ctx["deadline"]:
-                break
-            b = prune_test(problem, n, DEG15, stats)
-            if b is not None:
-                kept.append((b, tie[i], n))
-        # best bound first (ties in seeded random order): good solutions early make τ_min prune more
-        front = [n for _, _, n in sorted(kept, key=lambda k: (k[0], k[1]))]
-    else:
-        front = [front[i] for i in tie]
-    stats["frontier_kept"] = len(front)
-    shares = [front[w::workers] for w in range(workers)]
-    if workers > 1 and len(front) > 1:
-        with mp.get_context("fork").Pool(workers) as pool:
-            results = pool.map(_expand_star, [(problem, s, ctx) for s in shares])
-    else:
-        results = [expand(problem, s, ctx) for s in shares]
+    pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(front) > 1 else None
+    try:
+        if ctx["prune"] and ctx["front_depth"] == d1:
+            # the M/2 tests (at 15°: no solution yet) may use half the time left, the rest is for
+            # expanding the survivors.  A frontier cut above M/2 was filtered by eq. 3 already and
+            # meets the M/2 tests in the workers' expansion.
+            t_now = time.monotonic()
+            test_deadline = t_now + 0.5 * max(0.0, ctx["deadline"] - t_now)
+            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline) for w in range(workers)])
+            kept = []
+            for w, (bs, st) in enumerate(bounds):
+                _add_stats(stats, st)
+                kept.extend((b, tie[w + workers * i], front[w + workers * i]) for i, b in enumerate(bs) if b is not None)
+            # best bound first (ties in seeded random order): good solutions early make τ_min prune more;
+            # untested nodes (bound inf) last
+            front = [n for _, _, n in sorted(kept, key=lambda k: (k[0], k[1]))]
+        else:
+            front = [front[i] for i in tie]
+        stats["frontier_kept"] = len(front)
+        results = _parallel(pool, _expand_star, [(problem, front[w::workers], ctx) for w in range(workers)])
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     sols = []
     for s, st in results:
         sols.extend(s)
-        for k, v in st.items():
-            stats[k] = stats.get(k, 0) + v
+        _add_stats(stats, st)
     sols.sort(key=lambda s: (s["obj"], s["err"]))
     return sols[:ctx["keep"]], stats
+
+
+def _parallel(pool, fn, jobs):
+    return pool.map(fn, jobs) if pool is not None else [fn(j) for j in jobs]
+
+
+def _add_stats(total, part):
+    for k, v in part.items():
+        total[k] = total.get(k, 0) + v
+
+
+def _bound_share(args):
+    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at 15°): (bounds, stats).
+
+    A bound is None for a pruned node and inf for one left untested at the deadline (it is
+    still expanded, after the tested ones, and tested at depth 3M/4).  The tests run in the
+    workers, not in the parent, so that every core prunes the frontier."""
+    problem, nodes, deadline = args
+    stats = _new_stats()
+    out = [prune_test(problem, n, DEG15, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
+    return out, stats

@@ -149,12 +149,17 @@ def perimeter(pts):
     return float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum())
 
 
+def arc_lengths(pts):
+    """Arc length from pts[0] to each vertex of the closed polygon, and to pts[0] again (n+1 values)."""
+    closed = np.vstack([pts, pts[:1]])
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+
+
 def resample(pts, n):
     """n points uniformly spaced by arc length along the closed polygon, starting at pts[0]."""
     pts = np.asarray(pts, float)
     closed = np.vstack([pts, pts[:1]])
-    seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    cum = arc_lengths(pts)
     s = np.linspace(0.0, cum[-1], n, endpoint=False)
     x = np.interp(s, cum, closed[:, 0])
     y = np.interp(s, cum, closed[:, 1])
@@ -173,32 +178,68 @@ def shape_doc(shape):
             "outline": [[float(x), float(y)] for x, y in shape["outline"]], "holes": []}
 
 
-CORNER_TURN_DEG = 30.0  # a corner turns more than this; the constructed pairs' waves turn up to ~28° per vertex
+CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever its neighbours do
+# Corners closer than this fraction of the perimeter (three segments at the default 48 per shape)
+# keep only the sharpest one: every corner is a sample point, so a cluster of them (a
+# hand-drawn stem or paw) would force one-segment arcs of unequal lengths that match nothing,
+# while the cluster as a whole is a detail below the search resolution.  A fixed fraction and not
+# the segment length, so that every resolution of one search sees the same corners.
+CORNER_GAP = 1.0 / 16
+MIN_CORNER_DEG = 10.0  # flatter corners: a wave vertex next to one turns as much (its place is not determined),
+#                        and cut off inside a segment it costs at most half its turn on that segment
 
 
-def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
-    """Vertices of the closed polygon where the boundary turns by more than `min_turn_deg`
-    (at most `max_corners` of them, the sharpest), in boundary order."""
+def vertex_turns(pts):
+    """(indices of the vertices with a non-zero edge before them, their signed turns in radians,
+    their dual lengths: half the edges on either side)."""
     pts = np.asarray(pts, float)
     e = np.roll(pts, -1, axis=0) - pts
     z = e[:, 0] + 1j * e[:, 1]
-    keep = np.abs(z) > 1e-12
-    idx = np.flatnonzero(keep)
-    if len(idx) < 3:
-        return np.zeros(0, int), np.zeros(0)
+    idx = np.flatnonzero(np.abs(z) > 1e-12)
     zz = z[idx]
-    turn = np.abs(np.angle(zz * np.conj(np.roll(zz, 1))))
-    sharp = np.flatnonzero(turn > np.radians(min_turn_deg))
-    if max_corners is not None and len(sharp) > max_corners:
-        sharp = np.sort(sharp[np.argsort(-turn[sharp], kind="stable")[:max_corners]])
-    return idx[sharp]
+    turn = np.angle(zz * np.conj(np.roll(zz, 1)))
+    dual = 0.5 * (np.abs(zz) + np.abs(np.roll(zz, 1)))
+    return idx, turn, dual
+
+
+def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
+    """Vertices of the closed polygon that are corners, in boundary order (at most `max_corners`,
+    the sharpest).
+
+    A vertex is a corner when it turns by more than `min_turn_deg`, or when its turn is
+    concentrated at it: more than half of the turn is a jump not explained by the turning
+    density of its two neighbours (a smooth curve turns at a vertex about its neighbours'
+    density times its length; a corner turns that plus its tangent jump), and no neighbour
+    that passes this test has the larger jump (the corner's own turn inflates its neighbours').
+    The second test finds flat corners on wavy boundaries whose waves turn more per vertex than
+    the corner does, which no absolute threshold separates; `MIN_CORNER_DEG` ignores noise.
+    Of corners within `CORNER_GAP` of each other only the sharpest is kept; `max_corners`
+    keeps the sharpest of those (the same ones at every count below the total)."""
+    idx, turn, dual = vertex_turns(pts)
+    if len(idx) < 3:
+        return np.zeros(0, int)
+    density = turn / dual
+    jump = np.abs(turn - dual * 0.5 * (np.roll(density, 1) + np.roll(density, -1)))
+    cand = (jump > 0.5 * np.abs(turn)) & (np.abs(turn) > np.radians(MIN_CORNER_DEG))
+    cj = np.where(cand, jump, -1.0)
+    concentrated = cand & (cj >= np.roll(cj, 1)) & (cj >= np.roll(cj, -1))
+    sharp = np.flatnonzero((np.abs(turn) > np.radians(min_turn_deg)) | concentrated)
+    arc = arc_lengths(np.asarray(pts, float))
+    total = arc[-1]
+    kept = []
+    # by turn: a jump is inflated next to a sharper corner
+    for i in sharp[np.argsort(-np.abs(turn[sharp]), kind="stable")]:
+        d = np.abs(arc[idx[i]] - arc[idx[kept]]) if kept else np.zeros(0)
+        if np.all(np.minimum(d, total - d) >= CORNER_GAP * total):
+            kept.append(i)
+    if max_corners is not None:
+        kept = kept[:max_corners]
+    return idx[np.sort(np.array(kept, int))]
 
 
 def arc_counts(pts, n, corners):
     """Segments per corner-to-corner arc (largest remainder), at least one each, summing to n."""
-    pts = np.asarray(pts, float)
-    closed = np.vstack([pts, pts[:1]])
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+    cum = arc_lengths(np.asarray(pts, float))
     total = cum[-1]
     c = list(corners)
     lens = np.array([(cum[c[(i + 1) % len(c)]] - cum[c[i]]) % total or total for i in range(len(c))])
