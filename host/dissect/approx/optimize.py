@@ -157,7 +157,8 @@ def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, t
     if x0 is None:
         x0 = initial_x(T)
     x0 = np.asarray(x0, float).copy()
-    x0[it] = max(x0[it], float(np.max(np.abs(angles_of(T, x0)))) + 1e-6 if nt else 0.0)
+    # t starts feasible but within its bounds [0, π] (nlopt refuses a start outside them)
+    x0[it] = min(math.pi, max(x0[it], float(np.max(np.abs(angles_of(T, x0)))) + 1e-6)) if nt else 0.0
 
     last = {"x": x0}
 

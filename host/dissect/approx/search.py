@@ -20,6 +20,7 @@ time limit cuts the search short).
 import math
 import multiprocessing as mp
 import time
+import traceback
 
 import numpy as np
 
@@ -176,7 +177,12 @@ def expand(problem, nodes, ctx):
 
 
 def _expand_star(args):
-    return expand(*args)
+    try:
+        return expand(*args)
+    except Exception:
+        # nlopt's exceptions carry SWIG objects that cannot be pickled back to the parent,
+        # which would hide the worker's error behind a pickling error
+        raise RuntimeError("approx search worker failed:\n" + traceback.format_exc()) from None
 
 
 def _orientation_ok(problem, node, thr, stats):
