@@ -60,6 +60,17 @@ def c_angle(n_i, n_j, t_alpha):
     return float(np.dot(n_i, n_j)) ** 2 - np.sin(t_alpha) ** 2
 
 
+def _track(last, x, f, feasible):
+    """Keep the last iterate; at a feasible one whose objective no longer improves, stop SLSQP
+    (nlopt.ForcedStop; the caller returns last["x"])."""
+    if feasible:
+        if last["f"] is not None and abs(last["f"] - f) <= 1e-7 * max(f, 1e-12):
+            last["x"] = np.array(x)
+            raise nlopt.ForcedStop
+        last["f"] = f
+    last["x"] = np.array(x)
+
+
 def solve_normals(n0, weights, edges, angle_edges, sets, t_alpha, x_start=None, maxeval=400, fixed=None,
                   form="linear"):
     """One SLSQP solve of eq. 5.  Returns (normals, s vectors, nlopt result code)."""
@@ -103,12 +114,7 @@ def solve_normals(n0, weights, edges, angle_edges, sets, t_alpha, x_start=None, 
         f = float((w * (r * r).sum(axis=1)).sum())
         # SLSQP's own tests (ftol, xtol) are met only long after the point is feasible to well within the
         # tolerances the caller checks; stop as soon as a feasible point no longer improves
-        if form != "squared" and feasible_enough(n, s):
-            if last["f"] is not None and abs(last["f"] - f) <= 1e-7 * max(f, 1e-12):
-                last["x"] = np.array(x)
-                raise nlopt.ForcedStop
-            last["f"] = f
-        last["x"] = np.array(x)
+        _track(last, x, f, form != "squared" and feasible_enough(n, s))
         return f
 
     def dot_squared_le(pairs, bound):
@@ -329,12 +335,7 @@ def solve_normals_reduced(n0, weights, edges, angle_edges, sets, t_alpha, maxeva
             g3 = 2 * w[:, None] * r
             grad[:] = np.einsum("ik,ikl->il", g3, J)[free].ravel()
         # stop as soon as a feasible point no longer improves (SLSQP's own ftol/xtol tests come much later)
-        if feasible_enough(n):
-            if last["f"] is not None and abs(last["f"] - f) <= 1e-7 * max(f, 1e-12):
-                last["x"] = np.array(x)
-                raise nlopt.ForcedStop
-            last["f"] = f
-        last["x"] = np.array(x)
+        _track(last, x, f, feasible_enough(n))
         return f
 
     def angle_lin(result, x, grad):
