@@ -95,3 +95,53 @@ def test_implausible_pieces_are_never_a_tiling(tree):
             exact += 1
             assert not bad
     assert flagged >= 1 and exact >= 1
+
+
+def test_leaf_queue_serves_the_lowest_bound_first_and_paces_eq1(tree):
+    # every complete leaf of the bar ↔ square tree through the worker's queue: leaves come out best
+    # eq. 3 bound first, the exact answer among those tied at the lowest bound, and eq. 1 is due
+    # once per `ratio` screened leaves
+    from host.dissect.approx.search import LeafQueue, evaluate_leaf, screen_leaf
+
+    problem, nodes = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    ctx = {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]]}
+    stats = {"mip": 0, "pruned_mip": 0, "rejected_shape": 0, "leaves": 0, "rejected_overlap": 0}
+    leaves = [n for n in nodes if model.is_complete(problem, n) and model.complete_ok(problem, n)]
+    queue = LeafQueue(ratio=4)
+    due = []
+    for n in leaves:
+        queue.push(screen_leaf(problem, n, math.radians(15), stats, ctx), n)
+        due.append(queue.due())
+    assert queue.screened == len(leaves) >= 13
+    assert stats["pruned_mip"] + stats["rejected_shape"] + len(queue.heap) == len(leaves)
+    assert due[-1]  # nothing solved yet: due as soon as anything waits
+    bounds, best = [], []
+    while queue.due(final=True):
+        lb, n, bound = queue.pop()
+        bounds.append(lb)
+        if lb <= bounds[0] + 1e-9:
+            best.append(evaluate_leaf(problem, n, stats, ctx, bound))
+        if queue.solved * 4 >= queue.screened:
+            assert not queue.due()
+    assert bounds == sorted(bounds) and len(bounds) >= 1
+    assert any(r is not None and r["obj"] < 1e-6 for r in best)
+
+
+def test_nlp_policy_samples_a_test_that_stopped_pruning():
+    from host.dissect.approx.search import NlpPolicy
+
+    quiet = NlpPolicy(warm=2, min_rate=0.5, sample=3)
+    asked = []
+    for _ in range(8):
+        run = quiet.want(5)
+        asked.append(run)
+        if run:
+            quiet.tested(5, pruned=False)
+    # two warm-up tests, then every third node only
+    assert asked == [True, True, True, False, False, True, False, False]
+    busy = NlpPolicy(warm=2, min_rate=0.5, sample=3)
+    for _ in range(8):
+        assert busy.want(7)
+        busy.tested(7, pruned=True)
+    assert quiet.want(6)  # each depth keeps its own counts

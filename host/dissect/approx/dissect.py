@@ -15,7 +15,7 @@ from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
-from host.dissect.approx.search import tree_search
+from host.dissect.approx.search import EXACT, tree_search
 from host.dissect.approx.shapes import CORNER_TURN_DEG, arc_lengths, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
 from host.errors import InputError, JobFailed
 
@@ -197,6 +197,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                 f"{math.degrees(sols[0]['err']) if sols else None}")
         for s in sols:
             found.append((s["obj"], s["err"], pi, problem, s))
+        if any(s["obj"] < EXACT for s in sols):
+            break  # an exact dissection: no other set of correspondences can do better
     if not found:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s)")
     found.sort(key=lambda f: (f[0], f[1], f[2]))

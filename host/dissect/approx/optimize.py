@@ -273,8 +273,14 @@ def angles_of(T, x):
     return np.arctan2(cr, (b * T["target"]).sum(1))
 
 
-def initial_x(T, angles=None, E=None):
-    """Warm start: E from the targets of each constraint's first interval, given angles or zeros."""
+def initial_x(T, angles=None, E=None, directions=None):
+    """Warm start: E from the targets of each constraint's first interval, given angles or zeros.
+
+    `directions`: eq. 3's θE per E row (NaN where undetermined) — each E row then keeps its
+    length and takes eq. 3's direction, which halves the disagreement of the constraint's two
+    intervals; from the first interval's directions the start's max angular error is up to twice
+    eq. 3's bound, and 60 SLSQP evaluations often stopped there (dog ↔ bone at M/2: 4 of 6 nodes
+    at 25.6° whose bound is 12.8°, which 300 evaluations bring down to 12.8°)."""
     iE, iA, iG, it, n = _layout(T)
     x = np.zeros(n)
     if E is None:
@@ -297,6 +303,11 @@ def initial_x(T, angles=None, E=None):
             E[r] = v
             done[r] = True
         E[~done] = [1.0, 0.0]
+        if directions is not None:
+            d = np.asarray(directions, float)
+            ok = np.isfinite(d) & done
+            L = np.linalg.norm(E[ok], axis=1)
+            E[ok] = L[:, None] * np.column_stack([np.cos(d[ok]), np.sin(d[ok])])
     x[:iA] = np.asarray(E, float).ravel()
     if angles is not None:
         x[iA:iA + len(angles)] = angles

@@ -13,10 +13,14 @@ take half the time left; nodes they did not reach are expanded after the tested 
 the M/2 level is too large to generate (frontier_limit), the frontier is the last complete
 level above it and each worker runs the M/2 tests when its expansion reaches depth M/2.
 The surviving frontier is expanded best bound first; an exact answer
-(objective 0) ends the search.  The threshold is min(15°, 1.5·τ_min), τ_min the best max angular error so far
-(kept per worker, so the result depends only on the seed and the worker count unless the
+(objective 0) ends the search.  Complete solutions are screened (eq. 3, the shape test) as the
+expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
+(LeafQueue).  At 3M/4 a worker stops running the full-geometry test where it has stopped
+pruning, and samples it from then on (NlpPolicy).  The threshold is min(15°, 1.5·τ_min), τ_min
+the best max angular error so far (kept per worker, so the result depends only on the seed and the worker count unless the
 time limit cuts the search short).
 """
+import heapq
 import math
 import multiprocessing as mp
 import time
@@ -30,9 +34,11 @@ from host.dissect.approx.optimize import build_terms, initial_x, orientation_bou
 
 DEG15 = math.radians(15.0)
 EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
-# SLSQP evaluations for the eq. 4–5 pruning test (~10 ms each at M/2 on dog ↔ bone): of 17
-# depth-M/2 nodes that 200 evaluations keep at 15°, 60 wrongly prune 1 and 30 prune 7
-PRUNE_EVALS = 60
+# SLSQP evaluations for the eq. 4–5 pruning test.  A budget too small prunes wrongly (the test
+# stops above the bound): from eq. 3's edge directions (initial_x), 60 evaluations left 2 of 10
+# dog ↔ bone nodes at 23.4° whose optimum is 12.8°, 200 none, in the same time (0.6–3 s: the
+# tests stop at the threshold or converge first)
+PRUNE_EVALS = 200
 
 
 def threshold(tau_min):
@@ -53,19 +59,52 @@ def l_max_bound(problem):
     return 1.25 * best
 
 
-def prune_test(problem, node, thr, stats):
-    """The node's bound (eq. 4–5 objective) when it survives both pruning tests (bounds below thr), else None."""
+class NlpPolicy:
+    """Whether to run the full-geometry test on the next node that passed eq. 3, per test depth.
+
+    Pruning only saves time (a skipped test never loses a solution), and an eq. 4–5 test costs
+    0.5–1 s, as much as expanding a small subtree.  Its worth depends on the pair of shapes: on
+    dog ↔ bone it pruned 55 of 56 nodes that passed eq. 3, on exact_pair K = 3 seed 2 0 of 129.
+    So every node is tested until `warm` tests were made at that depth; after that, while fewer
+    than `min_rate` of them pruned, only every `sample`-th node is (to keep the rate current).
+    Counts, not times, decide: the result depends only on seed and workers."""
+
+    def __init__(self, warm=6, min_rate=0.1, sample=4):
+        self.warm, self.min_rate, self.sample = warm, min_rate, sample
+        self.counts = {}
+
+    def want(self, depth):
+        c = self.counts.setdefault(depth, [0, 0, 0])  # tested, pruned, passed eq. 3
+        c[2] += 1
+        return c[0] < self.warm or c[1] >= self.min_rate * c[0] or c[2] % self.sample == 0
+
+    def tested(self, depth, pruned):
+        c = self.counts[depth]
+        c[0] += 1
+        c[1] += int(pruned)
+
+
+def prune_test(problem, node, thr, stats, policy=None):
+    """The node's bound (eq. 4–5 objective) when it survives both pruning tests (bounds below thr), else None.
+
+    With a `policy` that declines the full-geometry test, the eq. 3 bound is returned instead."""
     T = build_terms(problem, node, partial=True)
     stats["mip"] += 1
-    lb, angles, _ = orientation_bound(T)
+    lb, angles, thE = orientation_bound(T)
     if lb > thr:
         stats["pruned_mip"] += 1
         return None
+    if policy is not None and not policy.want(node["depth"]):
+        stats["nlp_skipped"] += 1
+        return lb
     stats["nlp"] += 1
-    x0 = initial_x(T, angles=angles)
+    x0 = initial_x(T, angles=angles, directions=thE)
     obj, err, _ = solve_geometry(T, x0, mode="max", S_left=problem["S"] - len(node["betas"]),
                                L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr)
-    if err > thr + 1e-6:
+    pruned = err > thr + 1e-6
+    if policy is not None:
+        policy.tested(node["depth"], pruned)
+    if pruned:
         stats["pruned_nlp"] += 1
         return None
     return obj
@@ -78,19 +117,26 @@ def leaf_bound(problem, node):
     return lb, T, angles, thE
 
 
-def evaluate_leaf(problem, node, thr, stats, ctx, bound=None):
-    """Eq. 1 for a complete solution; None when its MIP bound is above thr, a piece cannot be a
-    simple counter-clockwise polygon (implausible_pieces), or the result is not a tiling.  `bound`: leaf_bound's
-    result when already computed."""
-    lb, T, angles, thE = bound or leaf_bound(problem, node)
+def screen_leaf(problem, node, thr, stats, ctx):
+    """leaf_bound's result for a complete solution worth eq. 1, or None: its eq. 3 bound is above
+    thr (with pruning) or a piece cannot be a simple counter-clockwise polygon (implausible_pieces)."""
+    bound = leaf_bound(problem, node)
+    lb, T, angles, thE = bound
+    stats["mip"] += 1
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
         return None
     if implausible_pieces(T, angles, thE, 2 * thr):
         stats["rejected_shape"] += 1
         return None
+    return bound
+
+
+def evaluate_leaf(problem, node, stats, ctx, bound):
+    """Eq. 1 for a screened complete solution (`bound`: its leaf_bound); None when the result is not a tiling."""
+    lb, T, angles, thE = bound
     stats["leaves"] += 1
-    x0 = initial_x(T, angles=angles)
+    x0 = initial_x(T, angles=angles, directions=thE)
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5)
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
@@ -98,6 +144,39 @@ def evaluate_leaf(problem, node, thr, stats, ctx, bound=None):
         stats["rejected_overlap"] += 1
         return None
     return {"err": err, "obj": obj, "node": node, "x": x, "iou_low": [r["iou"] for r in rep]}
+
+
+class LeafQueue:
+    """Screened leaves waiting for eq. 1, best eq. 3 bound first, across the worker's whole share.
+
+    Screening (eq. 3 and the shape test, ~10 ms) is cheap next to eq. 1 (~2 s), and the lowest
+    bounds hold the near-exact connectivities: on exact_pair(3, 0)'s ΣQ̄ = 0 partition 699 of
+    5 072 leaves pass eq. 3 at 15° and 8 the shape test, the exact one among them.  Solving each
+    subtree's leaves as the depth-first order meets them spends the time on the first subtrees'
+    poor leaves; so leaves are queued, and one is solved per `ratio` screened (counts, not
+    times: the result depends only on seed and workers).  `size` caps the queue (worst dropped)."""
+
+    def __init__(self, ratio=40, size=5000):
+        self.ratio, self.size = ratio, size
+        self.heap, self.seq, self.screened, self.solved = [], 0, 0, 0
+
+    def push(self, bound, node):
+        self.screened += 1
+        if bound is None:
+            return
+        heapq.heappush(self.heap, (bound[0], self.seq, node, bound))
+        self.seq += 1
+        if len(self.heap) > self.size:
+            self.heap.remove(max(self.heap, key=lambda e: (e[0], e[1])))
+            heapq.heapify(self.heap)
+
+    def due(self, final=False):
+        return bool(self.heap) and (final or self.solved * self.ratio < self.screened)
+
+    def pop(self):
+        self.solved += 1
+        lb, _, node, bound = heapq.heappop(self.heap)
+        return lb, node, bound
 
 
 def _leaves_under(problem, node, limit, deadline):
@@ -115,7 +194,7 @@ def _leaves_under(problem, node, limit, deadline):
 
 def _new_stats():
     return {"nodes": 0, "mip": 0, "nlp": 0, "pruned_mip": 0, "pruned_nlp": 0, "leaves": 0,
-            "rejected_overlap": 0, "rejected_shape": 0, "frontier": 0}
+            "nlp_skipped": 0, "rejected_overlap": 0, "rejected_shape": 0, "frontier": 0}
 
 
 def expand(problem, nodes, ctx):
@@ -126,6 +205,8 @@ def expand(problem, nodes, ctx):
     deadline = ctx["deadline"]
     M = problem["M"]
     d2 = ctx["d2"]
+    policy = NlpPolicy()
+    queue = LeafQueue()
 
     def record(sol):
         if sol is None:
@@ -135,6 +216,16 @@ def expand(problem, nodes, ctx):
         del sols[ctx["keep"]:]
         tau[0] = min(tau[0], sol["err"])
 
+    def drain(final=False):
+        while queue.due(final):
+            if time.monotonic() > deadline or (sols and sols[0]["obj"] < EXACT):
+                return
+            lb, leaf, bound = queue.pop()
+            if ctx["prune"] and lb > threshold(tau[0]):
+                stats["pruned_mip"] += 1  # τ_min tightened the threshold since it was screened
+                continue
+            record(evaluate_leaf(problem, leaf, stats, ctx, bound))
+
     def dfs(n):
         if time.monotonic() > deadline or stats["nodes"] > ctx["node_limit"]:
             return
@@ -143,36 +234,31 @@ def expand(problem, nodes, ctx):
         stats["nodes"] += 1
         if n["depth"] == M:
             if model.complete_ok(problem, n):
-                record(evaluate_leaf(problem, n, threshold(tau[0]), stats, ctx))
+                queue.push(screen_leaf(problem, n, threshold(tau[0]), stats, ctx), n)
+                drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
             leaves = _leaves_under(problem, n, ctx["leaf_limit"], deadline)
             if not leaves:
                 return
-            if prune_test(problem, n, threshold(tau[0]), stats) is None:
+            if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
                 return
-            # the block's leaves best eq. 3 bound first: its bound is cheap next to eq. 1, and the
-            # lowest bounds hold the near-exact connectivities
-            bounds = []
-            for i, leaf in enumerate(leaves):
+            for leaf in leaves:
                 if time.monotonic() > deadline:
                     return
-                stats["mip"] += 1
-                bounds.append((leaf_bound(problem, leaf), i))
-            for b, i in sorted(bounds, key=lambda bi: (bi[0][0], bi[1])):
-                if time.monotonic() > deadline or (sols and sols[0]["obj"] < EXACT):
-                    return
-                record(evaluate_leaf(problem, leaves[i], threshold(tau[0]), stats, ctx, bound=b))
+                queue.push(screen_leaf(problem, leaf, threshold(tau[0]), stats, ctx), leaf)
+            drain()
             return
         if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
             # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
-            if prune_test(problem, n, threshold(tau[0]), stats) is None:
+            if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
                 return
         for ch in model.children(problem, n):
             dfs(ch)
 
     for n in nodes:
         dfs(n)
+    drain(final=True)
     return sols, stats
 
 
@@ -185,12 +271,15 @@ def _expand_star(args):
         raise RuntimeError("approx search worker failed:\n" + traceback.format_exc()) from None
 
 
-def _orientation_ok(problem, node, thr, stats):
+def _orientation_ok(problem, node, thr, stats, ranked=None, tag=None):
+    """Whether the node's eq. 3 bound is within thr; appends (bound, tag) to `ranked` when it is."""
     stats["mip"] += 1
     lb, _, _ = orientation_bound(build_terms(problem, node, partial=True))
     if lb > thr:
         stats["pruned_mip"] += 1
         return False
+    if ranked is not None:
+        ranked.append((lb, tag))
     return True
 
 
