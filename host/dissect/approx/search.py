@@ -253,6 +253,11 @@ def expand(problem, nodes, ctx):
             # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
             if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
                 return
+        elif ctx["prune"] and ctx["front_depth"] < n["depth"] < ctx["d1"]:
+            # between a cut frontier and M/2, eq. 3 alone, as frontier() filters those levels: its bound
+            # only grows with depth, and it costs ~10 ms where a node's children cost ~70 ms
+            if not _orientation_ok(problem, n, threshold(tau[0]), stats):
+                return
         for ch in model.children(problem, n):
             dfs(ch)
 
