@@ -70,10 +70,6 @@ class Params:
     patience: int = 25
     split_tries: int = 4
     split_share: float = 0.75
-    whole_share: float = 1.0       # of the split tries from a dead-end parent: split one of its rigid pieces
-    whole_live: bool = False       # also from parents that are not dead ends
-    diverse_structures: bool = False
-    defer_dead: bool = False
     extra_after_exact: int = 40
 
     def kept_count(self, lattice):
@@ -96,29 +92,13 @@ class Candidate:
     interlocked: bool = field(default=False, compare=False)
     origin: tuple = field(default=(0, 0), compare=False)
     pieces: int = field(default=0, compare=False)
-    structure: tuple = field(default=(), compare=False)
-    dead: bool = field(default=False, compare=False)
 
 
 def make_problem(lattice, figures):
     """The plain data every kernel call needs (picklable, shared with the workers)."""
     prob = {"lattice": lattice, "figures": figures, **lattice_geometry(lattice), "counter": np.zeros(1, np.int64)}
     prob["packed"] = R.pack(prob)
-    prob["components"] = [figure_components(f) for f in figures]
     return prob
-
-
-def figure_components(fig):
-    """Connected component id of every element of a figure, -1 outside it."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    nb = fig["neighbours"]
-    rows = np.repeat(np.arange(fig["n"]), nb.shape[1])
-    cols = nb.ravel()
-    ok = cols >= 0
-    graph = coo_matrix((np.ones(int(ok.sum()), np.int8), (rows[ok], cols[ok])), shape=(fig["n"], fig["n"]))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
 def level_lambda(params, k):
@@ -177,111 +157,10 @@ def worst_piece(prob, labels, k):
     return int(np.argmax(total))
 
 
-def rigid_components(prob, labels, k):
-    """Per figure, {component id: piece} for the components that one piece covers exactly
-    (in figures with several components).
-
-    Refinement cannot cut such a piece (its holes are refilled and its boundary switched
-    only from itself), so only a split at a level changes it."""
-    out = []
-    for comp, lf in zip(prob["components"], split_labels(prob, labels)):
-        ncomp = int(comp.max()) + 1 if len(comp) else 0
-        rigid = {}
-        if ncomp >= 2:
-            inside = lf >= 0
-            # a piece is whole when it meets one component and that component holds no other piece
-            pairs = np.unique(lf[inside] * ncomp + comp[inside])
-            piece, cmp = pairs // ncomp, pairs % ncomp
-            per_piece = np.bincount(piece, minlength=k)
-            per_comp = np.bincount(cmp, minlength=ncomp)
-            for p, c in zip(piece.tolist(), cmp.tolist()):
-                if per_piece[p] == 1 and per_comp[c] == 1:
-                    rigid[c] = p
-        out.append(rigid)
-    return out
-
-
-def whole_pieces(prob, labels, k):
-    """Pieces that are one whole connected component of some figure (see `rigid_components`)."""
-    return sorted({p for rigid in rigid_components(prob, labels, k) for p in rigid.values()})
-
-
-def placements(prob, f, c, g):
-    """Every placement of component c of figure f inside figure g under a lattice isometry,
-    as bit masks over g's elements (cached in prob)."""
-    from host.dissect.lattice.figures import _lookup
-
-    cache = prob.setdefault("placements", {})
-    if (f, c, g) not in cache:
-        shape = prob["figures"][f]["coords"][prob["components"][f] == c]
-        fig = prob["figures"][g]
-        masks = set()
-        for perm, sign in zip(prob["perms"], prob["signs"]):
-            moved = shape[:, perm] * sign
-            shifts = fig["coords"] - moved[0]
-            shifts = shifts[np.all(shifts % prob["step"] == 0, axis=1)]
-            where = _lookup((moved[None, :, :] + shifts[:, None, :]).reshape(-1, moved.shape[1]), fig["grid"],
-                            fig["origin"], fig["dims"]).reshape(len(shifts), len(moved))
-            for row in where[np.all(where >= 0, axis=1)]:
-                masks.add(sum(1 << int(e) for e in row))
-        cache[(f, c, g)] = sorted(masks)
-    return cache[(f, c, g)]
-
-
-def dead_end(prob, labels, k):
-    """Whether the rigid pieces of some figure (`rigid_components`) cannot all be placed,
-    without overlapping, inside another figure: then no refinement can make the candidate
-    exact, only a split at a later level (e.g. the 3- and 4-cube of 3³+4³+5³ as two whole
-    pieces never fit together in the 6-cube).  Results are cached per set of components."""
-    cache = prob.setdefault("dead_sets", {})
-    for f, rigid in enumerate(rigid_components(prob, labels, k)):
-        if len(rigid) < 1:
-            continue
-        comps = tuple(sorted(rigid))
-        for g in range(len(prob["figures"])):
-            if g == f:
-                continue
-            if (f, comps, g) not in cache:
-                options = sorted((placements(prob, f, c, g) for c in comps), key=len)
-                cache[(f, comps, g)] = not _disjoint_choice(options, 0, 0)
-            if cache[(f, comps, g)]:
-                return True
-    return False
-
-
-def _disjoint_choice(options, i, used):
-    """Whether one mask can be picked from each of options[i:], pairwise disjoint and disjoint from used."""
-    if i == len(options):
-        return True
-    return any(m & used == 0 and _disjoint_choice(options, i + 1, used | m) for m in options[i])
-
-
-def structure(prob, labels):
-    """How many pieces meet each connected component, over the figures with several components."""
-    sig = []
-    for comp, lf in zip(prob["components"], split_labels(prob, labels)):
-        ncomp = int(comp.max()) + 1 if len(comp) else 0
-        if ncomp < 2:
-            continue
-        inside = lf >= 0
-        pairs = np.unique(lf[inside] * ncomp + comp[inside])
-        sig.extend(np.bincount(pairs % ncomp, minlength=ncomp).tolist())
-    return tuple(sig)
-
-
 def split_worst(prob, cand, k, params, state):
-    """Heuristic 1: split the worst-matched piece by a level-1 solve of its parent clusters.
-
-    For `whole_share` of the calls where the parent has pieces that are a whole component
-    of a figure (`whole_pieces`), one of those, at random, is split instead."""
-    piece = None
-    if params.whole_share > 0 and (cand.dead or params.whole_live):
-        whole = whole_pieces(prob, cand.labels, k)
-        if whole and K.rand_below(state, 1000) < int(params.whole_share * 1000):
-            piece = whole[K.rand_below(state, len(whole))]
-    if piece is None:
-        piece = worst_piece(prob, cand.labels, k)
-    out = R.split_pair(*_fig_args(prob), cand.labels, piece, k, level_lambda(params, 2), params.iterations,
+    """Heuristic 1: split the worst-matched piece by a level-1 solve of its parent clusters."""
+    worst = worst_piece(prob, cand.labels, k)
+    out = R.split_pair(*_fig_args(prob), cand.labels, worst, k, level_lambda(params, 2), params.iterations,
                        params.patience, params.split_tries, state)
     return out if len(out) else None
 
@@ -353,10 +232,6 @@ def explore(prob, k, parents, tries, seed_words, params, deadline):
             cand.interlocked = any(interlocked(fig, lf, k) for fig, lf in zip(prob["figures"], split_labels(prob, cand.labels)))
         if cand.exact and exact_at is None:
             exact_at = t
-        if params.diverse_structures:
-            cand.structure = structure(prob, cand.labels)
-        if not cand.exact:
-            cand.dead = dead_end(prob, cand.labels, k)
         key = cand.labels.astype(np.int16).tobytes()
         if key in seen:
             continue
@@ -364,8 +239,8 @@ def explore(prob, k, parents, tries, seed_words, params, deadline):
         cand.origin = (0, t)
         kept.append(cand)
         if len(kept) > 4 * keep:
-            kept = select(kept, keep, prob["packed"]["eoff"], params.defer_dead)
-    return (select(kept, max(keep, len([c for c in kept if c.exact])), prob["packed"]["eoff"], params.defer_dead), done,
+            kept = select(kept, keep, prob["packed"]["eoff"])
+    return (select(kept, max(keep, len([c for c in kept if c.exact])), prob["packed"]["eoff"]), done,
             int(prob["counter"][0]))
 
 
@@ -377,7 +252,7 @@ def _explore_task(args):
     return cands, done, evals
 
 
-def select(cands, n, eoff=None, params_defer_dead=False):
+def select(cands, n, eoff=None):
     """The n best candidates: exact ones first, then by score; ties by origin (deterministic).
 
     With `eoff` (the packed figure offsets) the non-exact ones are picked for diversity:
@@ -386,33 +261,18 @@ def select(cands, n, eoff=None, params_defer_dead=False):
     deferred ones fill the places left.  Why: refinement from different seeds converges
     to few basins, and the best N_b of a level were often N_b variants of one basin (3D
     cubes-3-4-5 ↔ cube-6: all 60 two-piece candidates kept the 5-cube whole, a basin
-    whose completions need 8 pieces), so the next level had nothing else to split.
-
-    Candidates carrying a `structure` (pieces per figure component, see `structure`) are
-    also spread over structures: among the connected non-exact ones, a structure gets at
-    most ceil(n / number of structures) places before the deferred fill.  Why: a dead-end
-    structure (cubes: the 3- and 4-cube each one whole piece, which cannot both fit in the
-    6-cube) scores as well as live ones and took 54–60 of the 60 places."""
+    whose completions need 8 pieces), so the next level had nothing else to split."""
     ranked = sorted(cands, key=lambda c: (not c.exact, c.score, c.origin))
     if eoff is None or len(ranked) <= n:
         return ranked[:n]
-    shaped = {c.structure for c in ranked if c.structure and not c.exact and c.split == 0}
-    cap = -(-n // len(shaped)) if shaped else n
-    per_structure = {}
     chosen, deferred = [], []
     for c in ranked:
         if len(chosen) == n:
             break
-        if c.exact:
+        if c.exact or not any(near_duplicate(c, o, eoff) for o in chosen if not o.exact):
             chosen.append(c)
-            continue
-        full = c.structure in shaped and per_structure.get(c.structure, 0) >= cap
-        if (params_defer_dead and c.dead) or full or any(near_duplicate(c, o, eoff) for o in chosen if not o.exact):
-            deferred.append(c)
         else:
-            chosen.append(c)
-            if c.structure in shaped:
-                per_structure[c.structure] = per_structure.get(c.structure, 0) + 1
+            deferred.append(c)
     chosen += deferred[:n - len(chosen)]
     return sorted(chosen, key=lambda c: (not c.exact, c.score, c.origin))
 
@@ -500,7 +360,7 @@ def solve(prob, params, progress=None):
             found = best_exact(merged)
             if found is not None:
                 return found, _finish(stats, t0, k)
-            parents = select(merged, params.kept_count(prob["lattice"]), prob["packed"]["eoff"], params.defer_dead)
+            parents = select(merged, params.kept_count(prob["lattice"]), prob["packed"]["eoff"])
             if parents and (best_overall is None or closeness(parents[0]) <= closeness(best_overall)):
                 best_overall = parents[0]
     finally:
