@@ -5,8 +5,10 @@ Pipeline: ``solve(problem, params)`` runs levels ℓ = 1, 2, …; level ℓ prod
 seeds grown by flood fill; level ℓ > 1: a candidate of level ℓ-1 with one cluster inserted
 by splitting the worst pair (75 %) or by growing mismatched pixels (25 %)) followed by R
 iterations of back-and-forth refinement.  It stops at the first level with an exact
-solution, finishes that level's tries, and returns the exact solution with the smallest
-area variance (3D: interlock-free solutions first).
+solution, finishes that level's tries, then descends (`descend`: join two touching pieces
+of the level's candidates, refine, while that gives an exact solution with one piece
+fewer), and returns the exact solution with the fewest pieces, then the smallest area
+variance (3D: interlock-free solutions first).
 
 A candidate holds one packed label array (all figures concatenated, see refine.pack;
 ``split_labels`` gives one array per figure) with consistent piece ids: piece i is
@@ -42,6 +44,16 @@ Choices where the paper is silent or unclear (the paper is the specification):
   best; with few refinement basins those were N_b near-copies of one local minimum.
 - 3D: the interlock detector runs on every exact candidate; an interlocked one is kept
   but ranks after every free exact one, and is reported as interlocked when returned.
+- Descent (not in the paper, whose levels only add clusters): after the first exact level
+  with k pieces, every pair of touching pieces of the level's N_b kept candidates (exact
+  first) is joined; when a union is congruent in every figure that is an exact
+  (k-1)-piece solution at once, otherwise the N_b best joined candidates (chosen as in
+  `select`) are the parents of a level of N tries that refine a random parent and insert
+  nothing.  Repeated while it yields an exact solution (a free one, if the current one is
+  free) and time is left.  Why: a joined exact solution is often closer to a (k-1)-piece
+  dissection than the best candidates of level k-1 were (cubes-3-4-5 ↔ cube-6: joined
+  9-piece solutions gave 8-piece candidates with 2 mismatched voxels, the 8-piece
+  level's best had 2–4).
 """
 import os
 import time
@@ -71,6 +83,7 @@ class Params:
     split_tries: int = 4
     split_share: float = 0.75
     extra_after_exact: int = 40
+    descend: bool = True           # after an exact solution: try to join two of its pieces (see `descend`)
 
     def kept_count(self, lattice):
         """N_b.  Why 60 in 3D: on cubes-3-4-5 ↔ cube-6 (seeds 1 and 2, 2 workers) N_b = 60
@@ -205,8 +218,11 @@ def _init_worker(prob):
     _PROBLEM = prob
 
 
-def explore(prob, k, parents, tries, seed_words, params, deadline):
-    """Run `tries` random tries of the level with k pieces; returns (best N_b candidates, tries run, D evaluations)."""
+def explore(prob, k, parents, tries, seed_words, params, deadline, insert=True):
+    """Run `tries` random tries of the level with k pieces; returns (best N_b candidates, tries run, D evaluations).
+
+    insert=False (a descent level, see `descend`): the parents already have k pieces and a
+    try is a refinement of a random parent, with no cluster inserted."""
     state = np.array([np.uint64(seed_words) | np.uint64(1)], np.uint64)
     lam = level_lambda(params, k)
     keep = params.kept_count(prob["lattice"])
@@ -219,7 +235,9 @@ def explore(prob, k, parents, tries, seed_words, params, deadline):
                                                                                   max(5, exact_at))):
             break
         done += 1
-        if k == 2 or not parents:
+        if not insert:
+            cand = refine(prob, parents[K.rand_below(state, len(parents))].labels.copy(), k, lam, params, state)
+        elif k == 2 or not parents:
             cand = level1_try(prob, k, lam, params, state)
         else:
             parent = parents[K.rand_below(state, len(parents))]
@@ -229,7 +247,7 @@ def explore(prob, k, parents, tries, seed_words, params, deadline):
                 labels = grow_mismatch(prob, parent, k - 1, state)
             cand = refine(prob, labels, k, lam, params, state)
         if cand.exact and prob["lattice"] == "cubic":
-            cand.interlocked = any(interlocked(fig, lf, k) for fig, lf in zip(prob["figures"], split_labels(prob, cand.labels)))
+            cand.interlocked = is_interlocked(prob, cand)
         if cand.exact and exact_at is None:
             exact_at = t
         key = cand.labels.astype(np.int16).tobytes()
@@ -244,9 +262,13 @@ def explore(prob, k, parents, tries, seed_words, params, deadline):
             int(prob["counter"][0]))
 
 
+def is_interlocked(prob, cand):
+    return any(interlocked(fig, lf, cand.pieces) for fig, lf in zip(prob["figures"], split_labels(prob, cand.labels)))
+
+
 def _explore_task(args):
-    k, parents, tries, seed_words, params, deadline, w = args
-    cands, done, evals = explore(_PROBLEM, k, parents, tries, seed_words, params, deadline)
+    k, parents, tries, seed_words, params, deadline, w, insert = args
+    cands, done, evals = explore(_PROBLEM, k, parents, tries, seed_words, params, deadline, insert)
     for c in cands:
         c.origin = (w, c.origin[1])
     return cands, done, evals
@@ -301,7 +323,7 @@ def best_exact(cands):
     exact = [c for c in cands if c.exact]
     if not exact:
         return None
-    return min(exact, key=lambda c: (c.interlocked, c.area_var, c.score, c.origin))
+    return min(exact, key=lambda c: (c.interlocked, c.pieces, c.area_var, c.score, c.origin))
 
 
 def worker_seed(seed, k, w):
@@ -339,27 +361,34 @@ def solve(prob, params, progress=None):
     if workers > 1:
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
                                    initializer=_init_worker, initargs=(prob,))
+
+    def run_level(k, parents, insert, seed_key):
+        shares = [params.restarts // workers + (1 if w < params.restarts % workers else 0) for w in range(workers)]
+        jobs = [(k, parents, shares[w], worker_seed(params.seed, seed_key, w), params, deadline, w, insert)
+                for w in range(workers)]
+        if pool is None:
+            _init_worker(prob)
+            results = [_explore_task(jobs[0])]
+        else:
+            results = list(pool.map(_explore_task, jobs))
+        merged = [c for cands, _, _ in results for c in cands]
+        stats["tries"] += sum(r[1] for r in results)
+        stats["d_evaluations"] += sum(r[2] for r in results)
+        if progress:
+            progress(k, merged)
+        return merged
+
     try:
         for k in range(2, params.max_pieces + 1):
             if time.time() > deadline:
                 break
             stats["levels"] = k - 1
-            shares = [params.restarts // workers + (1 if w < params.restarts % workers else 0) for w in range(workers)]
-            jobs = [(k, parents, shares[w], worker_seed(params.seed, k, w), params, deadline, w)
-                    for w in range(workers)]
-            if pool is None:
-                _init_worker(prob)
-                results = [_explore_task(jobs[0])]
-            else:
-                results = list(pool.map(_explore_task, jobs))
-            merged = [c for cands, _, _ in results for c in cands]
-            stats["tries"] += sum(r[1] for r in results)
-            stats["d_evaluations"] += sum(r[2] for r in results)
-            if progress:
-                progress(k, merged)
+            merged = run_level(k, parents, True, k)
             found = best_exact(merged)
             if found is not None:
-                return found, _finish(stats, t0, k)
+                if params.descend:
+                    found = descend(prob, params, merged, found, run_level, deadline, stats)
+                return found, _finish(stats, t0, found.pieces)
             parents = select(merged, params.kept_count(prob["lattice"]), prob["packed"]["eoff"])
             if parents and (best_overall is None or closeness(parents[0]) <= closeness(best_overall)):
                 best_overall = parents[0]
@@ -367,6 +396,58 @@ def solve(prob, params, progress=None):
         if pool is not None:
             pool.shutdown(cancel_futures=True)
     return best_overall, _finish(stats, t0, None)
+
+
+def joined_pairs(prob, cand, lam):
+    """Every candidate with one piece fewer made by joining two pieces of cand that touch in
+    figure 0 (the union, connected there, keeps the smaller id; higher ids move down)."""
+    nb = prob["figures"][0]["neighbours"]
+    k = cand.pieces
+    l0 = split_labels(prob, cand.labels)[0]
+    ok = nb >= 0
+    a, b = np.repeat(l0, nb.shape[1])[ok.ravel()], l0[nb[ok]]
+    touch = (a >= 0) & (b >= 0) & (a != b)
+    out = []
+    for pair in np.unique(np.minimum(a[touch], b[touch]) * k + np.maximum(a[touch], b[touch])).tolist():
+        i, j = divmod(pair, k)
+        trial = cand.labels.copy()
+        trial[trial == j] = i
+        trial[trial > j] -= 1
+        out.append(evaluate(prob, trial, k - 1, lam))
+    return out
+
+
+def descend(prob, params, level, found, run_level, deadline, stats):
+    """After the first exact level: look for an exact solution with one piece fewer by joining
+    two touching pieces of the level's kept candidates (`joined_pairs`, exact ones first)
+    and refining the best joined ones (a level that inserts nothing, `explore` with
+    insert=False); repeated while it succeeds and time is left.  Returns the best exact.
+
+    Why: the levels only ever add a cluster, and a k-piece solution often has two pieces
+    whose union is nearly (sometimes exactly) congruent in both figures: a (k-1)-piece
+    candidate as close to exact as the best of level k-1, but in another basin."""
+    keep = params.kept_count(prob["lattice"])
+    eoff = prob["packed"]["eoff"]
+    # one piece is possible only for congruent figures, which solve tests before level 1
+    while found.pieces > 2 and time.time() < deadline:
+        k = found.pieces - 1
+        lam = level_lambda(params, k)
+        sources = select([c for c in level if c.pieces == k + 1], keep, eoff)
+        joined = [c for src in sources for c in joined_pairs(prob, src, lam)]
+        for c in joined:
+            if c.exact and prob["lattice"] == "cubic":
+                c.interlocked = is_interlocked(prob, c)
+        better = best_exact(joined)
+        if better is None or (better.interlocked and not found.interlocked):
+            level = run_level(k, select(joined, keep, eoff), False, 1000 + k)
+            better = best_exact(level)
+        else:
+            level = joined
+        if better is None or (better.interlocked and not found.interlocked):
+            break
+        found = better
+        stats["joined"] = stats.get("joined", 0) + 1
+    return found
 
 
 def closeness(cand):
