@@ -119,3 +119,37 @@ def test_naturalistic_pair_gets_partitions_with_few_constraints():
         for sh, s, L in (ia, ib):
             covered[sh][(s + np.arange(L)) % len(pts[sh])] += 1
     assert all((c == 1).all() for c in covered)  # a partition: every segment exactly once
+
+
+def test_snapped_interval_ends_meet_junctions_between_samples():
+    # exact_pair(3, 4): two junctions of piece edges on one shape are not corners, so the sample grid
+    # misses them and the best partition has ΣQ̄ ≈ 0.5 h; moving the interval ends off the grid
+    # brings it near 0, the returned positions reproduce the reported Q̄, and corner samples stay put
+    from host.dissect.approx.correspond import snap_ends
+    from host.dissect.approx.shapes import arc_lengths, arc_positions, points_at
+
+    a, b, _ = exact_pair(3, 4)
+    scaled = equalise_areas([a, b])[0]
+    pts, h, _ = discretise(scaled, 96)
+    lo, hi = interval_limits([len(p) for p in pts], 3)
+    part = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=8, keep=1,
+                           node_limit=20000, pair_cost=0.3)[0]
+    outlines = [s["outline"] for s in scaled]
+    grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
+    assert np.allclose(points_at(outlines[0], grid[0]), pts[0], atol=1e-9)
+    pos, snapped = snap_ends(outlines, grid, part, h)
+    before, after = sum(q[2] for q in part), sum(q[2] for q in snapped)
+    assert before > 0.3 and after < 0.2 * before
+    ee = [edge_vectors(points_at(o, u)) / h for o, u in zip(outlines, pos)]
+    for (ia, ib, q, _) in snapped:
+        za = np.array([complex(*ee[ia[0]][(ia[1] + j) % len(ee[ia[0]])]) for j in range(ia[2])])
+        zb = np.array([complex(*ee[ib[0]][(ib[1] + j) % len(ee[ib[0]])]) for j in range(ib[2])])
+        if ia[0] == ib[0]:
+            zb = zb[::-1]
+        q_here = math.sqrt(max((abs(za) ** 2).sum() + (abs(zb) ** 2).sum() - 2 * abs((za * zb.conj()).sum()), 0))
+        assert abs(q_here - q) < 1e-6
+    for s, o in enumerate(outlines):
+        vert = arc_lengths(np.asarray(o, float))[:-1]
+        on_vertex = [i for i, u in enumerate(grid[s]) if np.min(np.abs(vert - u)) < 1e-9]
+        ends = {iv[1] for pr in part for iv in pr[:2] if iv[0] == s}
+        assert all(abs(pos[s][i] - grid[s][i]) < 1e-9 for i in on_vertex if i not in ends)

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from host.dissect.approx.shapes import corner_indices
+from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at
 
 
 def edge_vectors(points):
@@ -560,3 +560,80 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": False} for x, t, L, r in ms],
                      "q": q} for q, ms in part])
     return res
+
+
+def _pair_q(ea, eb, same):
+    za = ea[:, 0] + 1j * ea[:, 1]
+    zb = eb[:, 0] + 1j * eb[:, 1]
+    if same:
+        zb = zb[::-1]
+    return float(np.sqrt(max(float(np.sum(np.abs(za) ** 2) + np.sum(np.abs(zb) ** 2)) - 2 * abs(np.sum(za * np.conj(zb))), 0.0)))
+
+
+def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
+    """Interval ends of a two-shape partition moved off the sample grid to where ΣQ̄ is least.
+
+    The grid puts interval ends at samples; an exact dissection's junctions where the outline does
+    not turn (no corner to put a sample on) fall anywhere inside a segment, and a true pair whose
+    ends miss them by up to h/2 mismatches as much as a wrong pairing (exact_pair K = 3 seeds 2, 4:
+    ΣQ̄ 0.48–0.50 h on the best partitions; snapped 0.10 and 0.02).  Coordinate descent: each end in
+    turn tries `steps` positions within ±reach·h of where it is, keeping the one that lowers the Q̄
+    of the pairs its two intervals belong to.  The samples inside an interval then stretch with its
+    moved ends (samples on outline vertices — its corners — stay), so every interval keeps its
+    segment count and indices.
+    positions: per shape the arc position of every sample.  Returns (positions, partition with
+    the pairs' Q̄ recomputed)."""
+    n = [len(p) for p in positions]
+    per = [float(arc_lengths(np.asarray(o, float))[-1]) for o in outlines]
+    vertex_arcs = [arc_lengths(np.asarray(o, float))[:-1] for o in outlines]
+    ends = [{iv[1]: float(positions[s][iv[1]]) for pr in partition for iv in pr[:2] if iv[0] == s}
+            for s in range(len(outlines))]
+    grid = [dict(e) for e in ends]  # an end stays within reach·h of its sample: ends never cross
+
+    def span(s, start, L):
+        """The interval's L+1 sample positions (unwrapped) with its ends where `ends` has them: the
+        samples between stretch with the ends, those on outline vertices (its corners) stay."""
+        j = (start + L) % n[s]
+        a0, a, b0, b = grid[s][start], ends[s][start], grid[s][j], ends[s][j]
+        shift = per[s] if b0 <= a0 else 0.0
+        b0, b = b0 + shift, b + shift
+        u = np.array(positions[s], float)[(start + np.arange(1, L)) % n[s]]
+        u = np.where(u < a0, u + per[s], u)
+        fixed = [x for x in u if np.min(np.abs(vertex_arcs[s] - np.mod(x, per[s]))) < 1e-9 * per[s]]
+        return np.interp(np.concatenate([[a0], u, [b0]]), [a0] + fixed + [b0], [a] + fixed + [b])
+
+    def edges_of(iv):
+        q = points_at(outlines[iv[0]], span(*iv))
+        return np.diff(q, axis=0) / h
+
+    def q_of(pr):
+        return _pair_q(edges_of(pr[0]), edges_of(pr[1]), pr[0][0] == pr[1][0])
+
+    touching = {}
+    for k, pr in enumerate(partition):
+        for iv in pr[:2]:
+            s, start, L = iv
+            touching.setdefault((s, start), set()).add(k)
+            touching.setdefault((s, (start + L) % n[s]), set()).add(k)
+    qs = [q_of(pr) for pr in partition]
+    for _ in range(sweeps):
+        moved = False
+        for (s, i), ks in sorted(touching.items()):
+            base = ends[s][i]
+            best, best_u = sum(qs[k] for k in ks), base
+            for u in grid[s][i] + np.linspace(-reach, reach, steps) * h:
+                ends[s][i] = u
+                v = sum(q_of(partition[k]) for k in ks)
+                if v < best - 1e-12:
+                    best, best_u = v, u
+            ends[s][i] = best_u
+            moved |= best_u != base
+            for k in ks:
+                qs[k] = q_of(partition[k])
+        if not moved:
+            break
+    out = [np.array(p, float) for p in positions]
+    for pr in partition:
+        for s, start, L in pr[:2]:
+            out[s][(start + np.arange(L)) % n[s]] = np.mod(span(s, start, L)[:L], per[s])
+    return out, [(pr[0], pr[1], qs[k], pr[3]) for k, pr in enumerate(partition)]

@@ -1,7 +1,9 @@
 """The approximate-dissection pipeline: shapes -> correspondences -> tree search -> geometry -> document.
 
 `dissect(shapes, K, ...)` takes checked shape dicts (see shapes.py) and returns the
-kerf.approx-dissection/1 document plus the pictures' panels.  Search runs at a low
+kerf.approx-dissection/1 document plus the pictures' panels.  Each two-shape partition moves its
+interval ends off the sample grid (correspond.snap_ends) and gets its own samples: a shape's
+samples are arc positions along its outline, one set per partition.  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
@@ -13,10 +15,11 @@ from shapely.geometry import Point, Polygon
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
-from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs
+from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs, snap_ends
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, tree_search
-from host.dissect.approx.shapes import CORNER_TURN_DEG, arc_lengths, corner_indices, equalise_areas, perimeter, resample_at_corners, segment_counts, shape_doc
+from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas, perimeter,
+                                         points_at, resample_at_corners, segment_counts, shape_doc, subdivide_positions)
 from host.errors import InputError, JobFailed
 
 FORMAT = "kerf.approx-dissection/1"
@@ -95,14 +98,6 @@ def equal_parity(counts, arcs):
     return counts, arcs
 
 
-def refined_points(shapes, counts, arcs, r):
-    """The boundaries at r× the search resolution, each low-resolution segment split into r."""
-    out = []
-    for s, n, a in zip(shapes, counts, arcs):
-        out.append(resample_at_corners(s["outline"], n * r, counts=None if a is None else a * r)[0])
-    return out
-
-
 def interval_limits(counts, K, lmin=None, lmax=None):
     """Default min/max interval lengths (segments): about K+2 constraints, intervals ½× to 2.5× the mean."""
     avg = sum(counts) / (2.0 * (K + 2))
@@ -158,27 +153,35 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     if len(shapes) < 2:
         raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
-    pts_lo, h, arcs = discretise(scaled, segments)
+    pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
     lo, hi = interval_limits(counts, K, lmin, lmax)
+    outlines = [s["outline"] for s in scaled]
+    grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
     if correspondences is not None:
         parts = correspondences if len(shapes) > 2 else [groups_from_pairs(p) for p in correspondences]
+        positions = [grid] * len(parts)
     elif len(shapes) == 2:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces;
         # fewer than that rarely cover a naturalistic boundary at the search resolution).  Each
         # constraint costs 0.3 h on top of its Q̄ (a typical good pair's Q̄ on a naturalistic pair):
-        # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search
-        parts = [groups_from_pairs(p) for p in best_partitions(
-            edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-            node_limit=20000, pair_cost=0.3)]
+        # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search.
+        # Interval ends then move off the sample grid (snap_ends) and the partitions are ranked again
+        pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
+                                node_limit=20000, pair_cost=0.3)
+        snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
+        order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
+        parts = [groups_from_pairs(snapped[i][1]) for i in order]
+        positions = [snapped[i][0] for i in order]
     else:
         parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions)
+        positions = [grid] * len(parts)
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
-    outlines = [s["outline"] for s in scaled]
-    ctx = {"prune": prune, "points_low": pts_lo, "h": h, "outlines": outlines, "keep": 4,
+    points = [[points_at(o, u) for o, u in zip(outlines, pos)] for pos in positions]
+    ctx = {"prune": prune, "h": h, "outlines": outlines, "keep": 4,
            "node_limit": node_limit, "leaf_limit": 2000, "frontier_limit": 20000}
     found, all_stats = [], []
     for pi, part in enumerate(parts):
@@ -186,8 +189,9 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if now > deadline:
             break
         share = (deadline - now) / (len(parts) - pi)
-        problem = model.make_problem(edges_lo, part, K, allow_flip=allow_flip)
-        sols, st = tree_search(problem, dict(ctx, deadline=now + share), workers=workers, seed=seed)
+        problem = model.make_problem([edge_vectors(p) / h for p in points[pi]], part, K, allow_flip=allow_flip)
+        sols, st = tree_search(problem, dict(ctx, deadline=now + share, points_low=points[pi]), workers=workers,
+                               seed=seed)
         st["partition"] = pi
         st["M"] = problem["M"]
         st["seconds"] = round(time.monotonic() - now, 2)
@@ -203,11 +207,12 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s)")
     found.sort(key=lambda f: (f[0], f[1], f[2]))
     r = refine_factor
-    pts_hi = refined_points(scaled, counts, arcs, r)
-    edges_hi = [edge_vectors(p) / h * r for p in pts_hi]  # normalised to the high-resolution segment length
-    w_hi = edge_weights(weights, scaled, pts_hi) if weights else None
     result = None
     for obj_lo, err_lo, pi, problem, sol in found:
+        # the high resolution splits each search segment into r (Fig. 13's low/high resolution)
+        pts_hi = [points_at(o, subdivide_positions(u, perimeter(o), r)) for o, u in zip(outlines, positions[pi])]
+        edges_hi = [edge_vectors(p) / h * r for p in pts_hi]  # normalised to the high-resolution segment length
+        w_hi = edge_weights(weights, scaled, pts_hi) if weights else None
         node = sol["node"]
         T_lo = build_terms(problem, node, partial=False)
         T_hi = build_terms(problem, node, edges=edges_hi, scale=r, partial=False, weights=w_hi)

@@ -280,3 +280,36 @@ def resample_at_corners(pts, n, counts=None, min_turn_deg=CORNER_TURN_DEG):
         s = np.linspace(0.0, cum[-1], int(k), endpoint=False)
         out.append(np.column_stack([np.interp(s, cum, arc[:, 0]), np.interp(s, cum, arc[:, 1])]))
     return np.vstack(out), np.asarray(counts)
+
+
+def arc_positions(outline, pts):
+    """Arc length (from outline[0]) of each point of `pts`, which lie on the closed outline."""
+    outline = np.asarray(outline, float)
+    pts = np.asarray(pts, float)
+    a = outline
+    d = np.roll(outline, -1, axis=0) - outline
+    L2 = np.maximum((d * d).sum(1), 1e-300)
+    rel = pts[:, None, :] - a[None, :, :]
+    t = np.clip((rel * d[None]).sum(2) / L2[None], 0.0, 1.0)
+    dist = ((rel - t[..., None] * d[None]) ** 2).sum(2)
+    seg = np.argmin(dist, axis=1)
+    cum = arc_lengths(outline)
+    return cum[seg] + t[np.arange(len(pts)), seg] * np.sqrt(L2[seg])
+
+
+def points_at(outline, positions):
+    """Points of the closed outline at the given arc lengths (taken modulo the perimeter)."""
+    outline = np.asarray(outline, float)
+    closed = np.vstack([outline, outline[:1]])
+    cum = arc_lengths(outline)
+    u = np.mod(np.asarray(positions, float), cum[-1])
+    return np.column_stack([np.interp(u, cum, closed[:, 0]), np.interp(u, cum, closed[:, 1])])
+
+
+def subdivide_positions(positions, perimeter_length, r):
+    """Arc positions with every gap between consecutive (cyclic) positions split into r equal ones."""
+    p = np.asarray(positions, float)
+    nxt = np.roll(p, -1)
+    nxt[-1] += perimeter_length
+    gap = np.mod(nxt - p, perimeter_length)
+    return (p[:, None] + gap[:, None] * np.arange(r)[None, :] / r).ravel()
