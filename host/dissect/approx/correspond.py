@@ -14,6 +14,7 @@ import itertools
 import math
 
 import numpy as np
+from scipy.optimize import minimize
 
 from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at
 
@@ -576,9 +577,10 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     The grid puts interval ends at samples; an exact dissection's junctions where the outline does
     not turn (no corner to put a sample on) fall anywhere inside a segment, and a true pair whose
     ends miss them by up to h/2 mismatches as much as a wrong pairing (exact_pair K = 3 seeds 2, 4:
-    ΣQ̄ 0.48–0.50 h on the best partitions; snapped 0.10 and 0.02).  Coordinate descent: each end in
-    turn tries `steps` positions within ±reach·h of where it is, keeping the one that lowers the Q̄
-    of the pairs its two intervals belong to.  The samples inside an interval then stretch with its
+    ΣQ̄ 0.48–0.50 h on the best partitions).  Coordinate descent first: each end in turn tries
+    `steps` positions within ±reach·h of its sample, keeping the one that lowers the Q̄ of the
+    pairs its two intervals belong to; then Powell's method on all ends together, within the same
+    bounds.  The samples inside an interval then stretch with its
     moved ends (samples on outline vertices — its corners — stay), so every interval keeps its
     segment count and indices.
     positions: per shape the arc position of every sample.  Returns (positions, partition with
@@ -632,6 +634,20 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
                 qs[k] = q_of(partition[k])
         if not moved:
             break
+    # then all ends at once (Powell, within the same bounds): one end at a time stops where two
+    # ends of a pair would have to move together (exact_pair(3, 2): 0.10 h left, ends 0.16 h off)
+    keys = sorted(touching)
+    x0 = np.array([ends[s][i] for s, i in keys])
+
+    def total(x):
+        for (s, i), u in zip(keys, x):
+            ends[s][i] = u
+        return sum(q_of(pr) for pr in partition)
+
+    res = minimize(total, x0, method="Powell", bounds=[(grid[s][i] - reach * h, grid[s][i] + reach * h) for s, i in keys],
+                   options={"xtol": 1e-4 * h, "ftol": 1e-9, "maxfev": 4000})
+    total(res.x if res.fun < total(x0) else x0)
+    qs = [q_of(pr) for pr in partition]
     out = [np.array(p, float) for p in positions]
     for pr in partition:
         for s, start, L in pr[:2]:
