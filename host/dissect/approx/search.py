@@ -17,8 +17,8 @@ The surviving frontier is expanded best bound first; an exact answer
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
 (LeafQueue).  At 3M/4 a worker stops running the full-geometry test where it has stopped
 pruning, and samples it from then on (NlpPolicy).  The threshold is min(15°, 1.5·τ_min), τ_min
-the best max angular error so far (kept per worker, so the result depends only on the seed and the worker count unless the
-time limit cuts the search short).
+the best max angular error so far (kept per worker, so the result depends only on the seed and
+the worker count unless the time limit cuts the search short).
 """
 import heapq
 import math
@@ -63,8 +63,10 @@ class NlpPolicy:
     """Whether to run the full-geometry test on the next node that passed eq. 3, per test depth.
 
     Pruning only saves time (a skipped test never loses a solution), and an eq. 4–5 test costs
-    0.5–1 s, as much as expanding a small subtree.  Its worth depends on the pair of shapes: on
-    dog ↔ bone it pruned 55 of 56 nodes that passed eq. 3, on exact_pair K = 3 seed 2 0 of 129.
+    0.5–1 s, as much as expanding a small subtree.  Its worth depends on the pair of shapes: at M/2
+    it pruned 55 of 56 dog ↔ bone nodes that passed eq. 3 and 0 of 129 on exact_pair(3, 2); at 3M/4
+    on the K = 3 exact pairs 0 of 150–1 000.  Used at 3M/4 and where the M/2 tests run during the
+    expansion (a frontier cut above M/2), not for the frontier's M/2 tests, whose bounds order it.
     So every node is tested until `warm` tests were made at that depth; after that, while fewer
     than `min_rate` of them pruned, only every `sample`-th node is (to keep the rate current).
     Counts, not times, decide: the result depends only on seed and workers."""
