@@ -16,7 +16,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at
+from host.dissect.approx.shapes import arc_lengths, corner_indices
 
 
 def edge_vectors(points):
@@ -586,9 +586,13 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     positions: per shape the arc position of every sample.  Returns (positions, partition with
     the pairs' Q̄ recomputed)."""
     n = [len(p) for p in positions]
-    per = [float(arc_lengths(np.asarray(o, float))[-1]) for o in outlines]
-    vertex_arcs = [arc_lengths(np.asarray(o, float))[:-1] for o in outlines]
-    ends = [{iv[1]: float(positions[s][iv[1]]) for pr in partition for iv in pr[:2] if iv[0] == s}
+    cum = [arc_lengths(np.asarray(o, float)) for o in outlines]
+    closed = [np.vstack([np.asarray(o, float), np.asarray(o, float)[:1]]) for o in outlines]
+    per = [float(c[-1]) for c in cum]
+    pos = [np.asarray(p, float) for p in positions]
+    # samples on outline vertices (corners) never move
+    on_vertex = [np.array([np.min(np.abs(c[:-1] - u)) < 1e-9 * c[-1] for u in np.mod(p, c[-1])]) for c, p in zip(cum, pos)]
+    ends = [{iv[1]: float(pos[s][iv[1]]) for pr in partition for iv in pr[:2] if iv[0] == s}
             for s in range(len(outlines))]
     grid = [dict(e) for e in ends]  # an end stays within reach·h of its sample: ends never cross
 
@@ -599,14 +603,17 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
         a0, a, b0, b = grid[s][start], ends[s][start], grid[s][j], ends[s][j]
         shift = per[s] if b0 <= a0 else 0.0
         b0, b = b0 + shift, b + shift
-        u = np.array(positions[s], float)[(start + np.arange(1, L)) % n[s]]
+        idx = (start + np.arange(1, L)) % n[s]
+        u = pos[s][idx]
         u = np.where(u < a0, u + per[s], u)
-        fixed = [x for x in u if np.min(np.abs(vertex_arcs[s] - np.mod(x, per[s]))) < 1e-9 * per[s]]
-        return np.interp(np.concatenate([[a0], u, [b0]]), [a0] + fixed + [b0], [a] + fixed + [b])
+        fixed = u[on_vertex[s][idx]]
+        return np.interp(np.concatenate([[a0], u, [b0]]), np.concatenate([[a0], fixed, [b0]]),
+                         np.concatenate([[a], fixed, [b]]))
 
     def edges_of(iv):
-        q = points_at(outlines[iv[0]], span(*iv))
-        return np.diff(q, axis=0) / h
+        u = np.mod(span(*iv), per[iv[0]])
+        c, q = cum[iv[0]], closed[iv[0]]
+        return np.diff(np.column_stack([np.interp(u, c, q[:, 0]), np.interp(u, c, q[:, 1])]), axis=0) / h
 
     def q_of(pr):
         return _pair_q(edges_of(pr[0]), edges_of(pr[1]), pr[0][0] == pr[1][0])
@@ -645,10 +652,10 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
         return sum(q_of(pr) for pr in partition)
 
     res = minimize(total, x0, method="Powell", bounds=[(grid[s][i] - reach * h, grid[s][i] + reach * h) for s, i in keys],
-                   options={"xtol": 1e-4 * h, "ftol": 1e-9, "maxfev": 4000})
+                   options={"xtol": 1e-3 * h, "ftol": 1e-7, "maxfev": 1500})
     total(res.x if res.fun < total(x0) else x0)
     qs = [q_of(pr) for pr in partition]
-    out = [np.array(p, float) for p in positions]
+    out = [p.copy() for p in pos]
     for pr in partition:
         for s, start, L in pr[:2]:
             out[s][(start + np.arange(L)) % n[s]] = np.mod(span(s, start, L)[:L], per[s])
