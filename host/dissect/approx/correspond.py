@@ -16,7 +16,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from host.dissect.approx.shapes import arc_lengths, corner_indices
+from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at
 
 
 def edge_vectors(points):
@@ -43,6 +43,11 @@ def _cross_sums(a, b, L, reverse):
     return C
 
 
+def _q_bar(norms, cross):
+    """min_θ Σ|a - e^{iθ}b|² = Σ|a|² + Σ|b|² - 2|Σ a·conj(b)|, square-rooted: `norms` the first two sums."""
+    return np.sqrt(np.maximum(norms - 2 * np.abs(cross), 0))
+
+
 def incompatibility_tables(edges, lengths, allow_flip=False):
     """Q̄ for every pair of candidate intervals of equal length.
 
@@ -59,13 +64,13 @@ def incompatibility_tables(edges, lengths, allow_flip=False):
                 # non-mirrored: different shapes R(θ)b; same shape -Rev(R(θ)b) (the minus drops out of |.|)
                 C = _cross_sums(z[sa], z[sb], L, reverse=same)
                 base = sq[sa][:, None] + sq[sb][None, :]
-                Q = np.sqrt(np.maximum(base - 2 * np.abs(C), 0))
+                Q = _q_bar(base, C)
                 mirror = np.zeros_like(Q, bool)
                 theta = np.angle(C)
                 if allow_flip:
                     # mirrored: M_x b = -conj(b); the flip also toggles the reversal
                     Cm = _cross_sums(z[sa], -np.conj(z[sb]), L, reverse=not same)
-                    Qm = np.sqrt(np.maximum(base - 2 * np.abs(Cm), 0))
+                    Qm = _q_bar(base, Cm)
                     mirror = Qm < Q - 1e-12
                     Q = np.where(mirror, Qm, Q)
                     theta = np.where(mirror, np.angle(Cm), theta)
@@ -564,11 +569,12 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
 
 
 def _pair_q(ea, eb, same):
+    """Q̄ of two equal-length edge sequences (the second reversed for a pair on one shape)."""
     za = ea[:, 0] + 1j * ea[:, 1]
     zb = eb[:, 0] + 1j * eb[:, 1]
     if same:
         zb = zb[::-1]
-    return float(np.sqrt(max(float(np.sum(np.abs(za) ** 2) + np.sum(np.abs(zb) ** 2)) - 2 * abs(np.sum(za * np.conj(zb))), 0.0)))
+    return float(_q_bar(np.sum(np.abs(za) ** 2) + np.sum(np.abs(zb) ** 2), np.sum(za * np.conj(zb))))
 
 
 def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
@@ -587,7 +593,6 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     the pairs' Q̄ recomputed)."""
     n = [len(p) for p in positions]
     cum = [arc_lengths(np.asarray(o, float)) for o in outlines]
-    closed = [np.vstack([np.asarray(o, float), np.asarray(o, float)[:1]]) for o in outlines]
     per = [float(c[-1]) for c in cum]
     pos = [np.asarray(p, float) for p in positions]
     # samples on outline vertices (corners) never move
@@ -611,9 +616,7 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
                          np.concatenate([[a], fixed, [b]]))
 
     def edges_of(iv):
-        u = np.mod(span(*iv), per[iv[0]])
-        c, q = cum[iv[0]], closed[iv[0]]
-        return np.diff(np.column_stack([np.interp(u, c, q[:, 0]), np.interp(u, c, q[:, 1])]), axis=0) / h
+        return np.diff(points_at(outlines[iv[0]], span(*iv), cum[iv[0]]), axis=0) / h
 
     def q_of(pr):
         return _pair_q(edges_of(pr[0]), edges_of(pr[1]), pr[0][0] == pr[1][0])
@@ -651,9 +654,10 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
             ends[s][i] = u
         return sum(q_of(pr) for pr in partition)
 
+    f0 = total(x0)
     res = minimize(total, x0, method="Powell", bounds=[(grid[s][i] - reach * h, grid[s][i] + reach * h) for s, i in keys],
                    options={"xtol": 1e-3 * h, "ftol": 1e-7, "maxfev": 1500})
-    total(res.x if res.fun < total(x0) else x0)
+    total(res.x if res.fun < f0 else x0)
     qs = [q_of(pr) for pr in partition]
     out = [p.copy() for p in pos]
     for pr in partition:

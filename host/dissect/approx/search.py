@@ -278,15 +278,12 @@ def _expand_star(args):
         raise RuntimeError("approx search worker failed:\n" + traceback.format_exc()) from None
 
 
-def _orientation_ok(problem, node, thr, stats, ranked=None, tag=None):
-    """Whether the node's eq. 3 bound is within thr; appends (bound, tag) to `ranked` when it is."""
+def _orientation_ok(problem, node, thr, stats):
     stats["mip"] += 1
     lb, _, _ = orientation_bound(build_terms(problem, node, partial=True))
     if lb > thr:
         stats["pruned_mip"] += 1
         return False
-    if ranked is not None:
-        ranked.append((lb, tag))
     return True
 
 

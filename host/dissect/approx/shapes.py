@@ -297,11 +297,12 @@ def arc_positions(outline, pts):
     return cum[seg] + t[np.arange(len(pts)), seg] * np.sqrt(L2[seg])
 
 
-def points_at(outline, positions):
-    """Points of the closed outline at the given arc lengths (taken modulo the perimeter)."""
+def points_at(outline, positions, cum=None):
+    """Points of the closed outline at the given arc lengths (taken modulo the perimeter).
+    `cum`: the outline's arc_lengths, when the caller has them (snap_ends calls this in a loop)."""
     outline = np.asarray(outline, float)
     closed = np.vstack([outline, outline[:1]])
-    cum = arc_lengths(outline)
+    cum = arc_lengths(outline) if cum is None else cum
     u = np.mod(np.asarray(positions, float), cum[-1])
     return np.column_stack([np.interp(u, cum, closed[:, 0]), np.interp(u, cum, closed[:, 1])])
 
