@@ -133,13 +133,14 @@ def test_nlp_policy_samples_a_test_that_stopped_pruning():
 
     quiet = NlpPolicy(warm=2, min_rate=0.5, sample=3)
     asked = []
-    for _ in range(8):
+    for i in range(16):
         run = quiet.want(5)
         asked.append(run)
         if run:
-            quiet.tested(5, pruned=False)
-    # two warm-up tests, then every third node only
-    assert asked == [True, True, True, False, False, True, False, False]
+            quiet.tested(5, pruned=i == 10)
+    # two warm-up tests, then the third node, then the sixth (the gap doubles after a test that did
+    # not prune); the one at i = 10 pruned, so the gap is back to three
+    assert [i for i, r in enumerate(asked) if r] == [0, 1, 4, 10, 13]
     busy = NlpPolicy(warm=2, min_rate=0.5, sample=3)
     for _ in range(8):
         assert busy.want(7)

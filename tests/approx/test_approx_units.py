@@ -7,7 +7,7 @@ from shapely.geometry import Polygon
 
 from host.dissect.approx.correspond import candidate_pairs, edge_vectors, incompatibility_tables
 from host.dissect.approx.shapes import equalise_areas, resample
-from host.dissect.approx.topology import genus_zero
+from host.dissect.approx.topology import boundary_labels, genus_zero, genus_zero_darts
 
 
 def test_two_triangles_glued_form_a_sphere():
@@ -30,6 +30,43 @@ def test_twisted_gluing_is_rejected():
     part = {0: 6, 6: 0, 2: 4, 4: 2, 1: 7, 7: 1}
     assert not genus_zero(faces, part, complete=False)
     assert genus_zero(faces, {0: 7, 7: 0}, complete=False)
+
+
+def _random_partial(rng):
+    """Random faces and a random symmetric gluing of some of their darts, as dart arrays."""
+    sizes = rng.integers(1, 6, size=rng.integers(1, 5))
+    nxt, face_of = [], []
+    for f, k in enumerate(sizes):
+        first = len(nxt)
+        nxt.extend(list(range(first + 1, first + k)) + [first])
+        face_of.extend([f] * k)
+    glue = np.full(len(nxt), -1)
+    darts = rng.permutation(len(nxt))
+    for i in range(rng.integers(0, len(nxt) // 2 + 1)):
+        glue[darts[2 * i]], glue[darts[2 * i + 1]] = darts[2 * i + 1], darts[2 * i]
+    return np.array(nxt), np.array(face_of), glue, len(sizes)
+
+
+def test_one_labelling_decides_every_gluing_as_the_genus_check_does():
+    # the tree search glues by boundary_labels' rule (same cycle or different components); it must
+    # agree with the full genus computation on every open pair of every genus-0 partial state
+    rng = np.random.default_rng(7)
+    checked = accepted = 0
+    for _ in range(400):
+        nxt, face_of, glue, nf = _random_partial(rng)
+        if not genus_zero_darts(nxt, face_of, glue, nf, False):
+            continue
+        cyc, comp = boundary_labels(nxt, face_of, glue, nf)
+        open_darts = np.flatnonzero(glue < 0)
+        for i, x in enumerate(open_darts):
+            for y in open_darts[i + 1:]:
+                g = glue.copy()
+                g[x], g[y] = y, x
+                rule = cyc[x] == cyc[y] or comp[face_of[x]] != comp[face_of[y]]
+                assert rule == genus_zero_darts(nxt, face_of, g, nf, False)
+                checked += 1
+                accepted += int(rule)
+    assert checked > 1000 and 0 < accepted < checked
 
 
 def test_incompatibility_is_rotation_invariant_and_zero_for_congruent_intervals():

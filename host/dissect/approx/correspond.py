@@ -129,7 +129,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     cands = {}
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
     for L, per in tables.items():
-        for (sa, sb), (Q, mirror, theta) in per.items():
+        for (sa, sb), (Q, mirror, _) in per.items():
             rel = Q / (h * np.sqrt(2 * L))
             idx = np.argwhere(rel <= cutoff)
             if len(idx) == 0:
@@ -147,10 +147,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
                 b = z[sb][(Tt[:, None] + j) % n[sb]]
             mir = mirror[S, Tt]
             b = np.where(mir[:, None], -np.conj(b[:, ::-1]), b)
-            dev = np.angle(a * np.conj(b * np.exp(1j * theta[S, Tt])[:, None]))
-            # best θ centres the edge-angle differences d_j: min_θ max_j |d_j| = (max d - min d) / 2,
-            # and the max angular error is at least half of that
-            ok = (dev.max(axis=1) - dev.min(axis=1)) / 4 <= max_angle
+            ok = pair_angle_bound(a, b) <= max_angle
             for s, t in idx[ok]:
                 s, t = int(s), int(t)
                 if sa == sb and (s == t or _overlaps(sa, s, L, sb, t, L, n[sa])):
@@ -193,7 +190,8 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025):
+                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
+                    max_angle=math.radians(15)):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
@@ -209,7 +207,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
-    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost)
+    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost, max_angle=max_angle)
     seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []
@@ -568,13 +566,33 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
     return res
 
 
-def _pair_q(ea, eb, same):
-    """Q̄ of two equal-length edge sequences (the second reversed for a pair on one shape)."""
+def _pair_z(ea, eb, same, mirror):
+    """The pair's edge sequences as complex numbers, the second aligned with the first so that
+    a ≈ e^{iθ}·b: reversed for a pair on one shape, mirrored (-conj, reversed) for a flipped piece."""
     za = ea[:, 0] + 1j * ea[:, 1]
     zb = eb[:, 0] + 1j * eb[:, 1]
     if same:
         zb = zb[::-1]
+    if mirror:
+        zb = -np.conj(zb[::-1])
+    return za, zb
+
+
+def _pair_q(za, zb):
+    """Q̄ of two aligned equal-length edge sequences."""
     return float(_q_bar(np.sum(np.abs(za) ** 2) + np.sum(np.abs(zb) ** 2), np.sum(za * np.conj(zb))))
+
+
+def pair_angle_bound(za, zb):
+    """The pruning test's bound for the pair alone: I and Q(Ĩ) share their dissection edges, so the
+    max angular error is at least half of min_θ max_j |d_j| = (max d - min d) / 2, d_j the edge-angle
+    differences.  Rows of 2-D arrays are pairs of their own."""
+    d = np.angle(za * np.conj(zb))
+    d = np.angle(np.exp(1j * (d - np.angle(np.sum(np.exp(1j * d), axis=-1, keepdims=True)))))  # centred: no wrap at ±π
+    return (d.max(axis=-1) - d.min(axis=-1)) / 4
+
+
+CAP_WEIGHT = 100.0  # ΣQ̄ (units of h) per radian of a pair's angle bound above snap_ends' cap
 
 
 def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
@@ -586,7 +604,8 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     ΣQ̄ 0.48–0.50 h on the best partitions).  Coordinate descent first: each end in turn tries
     `steps` positions within ±reach·h of its sample, keeping the one that lowers the Q̄ of the
     pairs its two intervals belong to; then Powell's method on all ends together, within the same
-    bounds.  The samples inside an interval then stretch with its
+    bounds.  Both penalise (CAP_WEIGHT) a pair's angle bound above the largest of the partition's
+    pairs on the grid.  The samples inside an interval then stretch with its
     moved ends (samples on outline vertices — its corners — stay), so every interval keeps its
     segment count and indices.
     positions: per shape the arc position of every sample.  Returns (positions, partition with
@@ -618,8 +637,20 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     def edges_of(iv):
         return np.diff(points_at(outlines[iv[0]], span(*iv), cum[iv[0]]), axis=0) / h
 
+    def z_of(pr):
+        return _pair_z(edges_of(pr[0]), edges_of(pr[1]), pr[0][0] == pr[1][0], pr[3])
+
     def q_of(pr):
-        return _pair_q(edges_of(pr[0]), edges_of(pr[1]), pr[0][0] == pr[1][0])
+        return _pair_q(*z_of(pr))
+
+    # a moved end must not lift a pair's angle bound above the partition's largest on the grid: that
+    # bound is a floor under the max angular error of every dissection the partition allows, and ΣQ̄
+    # alone traded it up (apple ↔ snake: 15.0° → 15.4–16.1°, over the pruning threshold)
+    cap = max(float(pair_angle_bound(*z_of(pr))) for pr in partition)
+
+    def cost(pr):
+        za, zb = z_of(pr)
+        return _pair_q(za, zb) + CAP_WEIGHT * max(0.0, float(pair_angle_bound(za, zb)) - cap)
 
     touching = {}
     for k, pr in enumerate(partition):
@@ -627,7 +658,7 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
             s, start, L = iv
             touching.setdefault((s, start), set()).add(k)
             touching.setdefault((s, (start + L) % n[s]), set()).add(k)
-    qs = [q_of(pr) for pr in partition]
+    qs = [cost(pr) for pr in partition]
     for _ in range(sweeps):
         moved = False
         for (s, i), ks in sorted(touching.items()):
@@ -635,13 +666,13 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
             best, best_u = sum(qs[k] for k in ks), base
             for u in grid[s][i] + np.linspace(-reach, reach, steps) * h:
                 ends[s][i] = u
-                v = sum(q_of(partition[k]) for k in ks)
+                v = sum(cost(partition[k]) for k in ks)
                 if v < best - 1e-12:
                     best, best_u = v, u
             ends[s][i] = best_u
             moved |= best_u != base
             for k in ks:
-                qs[k] = q_of(partition[k])
+                qs[k] = cost(partition[k])
         if not moved:
             break
     # then all ends at once (Powell, within the same bounds): one end at a time stops where two
@@ -652,7 +683,7 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     def total(x):
         for (s, i), u in zip(keys, x):
             ends[s][i] = u
-        return sum(q_of(pr) for pr in partition)
+        return sum(cost(pr) for pr in partition)
 
     f0 = total(x0)
     res = minimize(total, x0, method="Powell", bounds=[(grid[s][i] - reach * h, grid[s][i] + reach * h) for s, i in keys],

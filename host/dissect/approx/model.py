@@ -28,7 +28,9 @@ A tree has (A-2)·#β = #members - 2, and counting the slots of one arrangement 
 with three a group of one interval per shape (one β), or four intervals two on each of
 two shapes (two β), and so on; `group_beta_count` checks this.
 """
-from host.dissect.approx.topology import genus_zero
+import numpy as np
+
+from host.dissect.approx.topology import boundary_labels, genus_zero_darts
 
 
 def identity_form(n_theta):
@@ -140,30 +142,32 @@ def root_node(problem):
     return {"pieces": (), "flips": (), "betas": (), "conn": (), "form": (), "depth": 0}
 
 
-def _arrangement_faces(problem, node, alpha, complete):
-    """Faces and glue of arrangement alpha for the half-edge check."""
-    faces, dart_of_beta, glue = [], {}, {}
-    nd = 0
+def _arrangement_darts(problem, node, alpha, complete, maps=False):
+    """Arrangement alpha as flat dart arrays for the half-edge check: (next dart in its face,
+    face of each dart, glued dart or -1, number of faces), with `maps` also the darts of the
+    dissection intervals (list) and of the input intervals (dict).  Built in lists: element-wise
+    numpy writes would cost more than the check."""
+    step = 1 if complete else 2  # an open gap dart after every interval of a partial piece
+    nxt, face_of = [], []
+    dart_of_beta = [0] * len(node["betas"])
+    flips = node["flips"]
     for k, plist in enumerate(node["pieces"]):
-        order = list(plist)
-        if alpha >= 1 and node["flips"][k]:
-            order = order[::-1]
-        face = []
-        for b in order:
-            dart_of_beta[b] = nd
-            face.append(nd)
-            nd += 1
-            if not complete:
-                face.append(nd)  # open gap dart after every interval
-                nd += 1
-        faces.append(face)
-    dart_of_interval = {}
-    face = []
-    for i in reversed(problem["outer"][alpha]):
-        dart_of_interval[i] = nd
-        face.append(nd)
-        nd += 1
-    faces.append(face)
+        order = plist[::-1] if alpha >= 1 and flips[k] else plist
+        first = len(nxt)
+        for i, b in enumerate(order):
+            dart_of_beta[b] = first + step * i
+        m = step * len(order)
+        nxt.extend(range(first + 1, first + m))
+        nxt.append(first)
+        face_of.extend([k] * m)
+    outer = problem["outer"][alpha]
+    first = len(nxt)
+    n = first + len(outer)
+    dart_of_interval = {i: n - 1 - j for j, i in enumerate(outer)}  # the input shape: its intervals clockwise
+    nxt.extend(range(first + 1, n))
+    nxt.append(first)
+    face_of.extend([len(node["pieces"])] * len(outer))
+    glue = [-1] * n
     for b, conns in enumerate(node["conn"]):
         c = conns[alpha]
         if c is None:
@@ -172,11 +176,12 @@ def _arrangement_faces(problem, node, alpha, complete):
         e = dart_of_interval[c[1]] if c[0] == "e" else dart_of_beta[c[1]]
         glue[d] = e
         glue[e] = d
-    return faces, glue
+    arrays = (np.array(nxt), np.array(face_of), np.array(glue), len(node["pieces"]) + 1)
+    return arrays + (dart_of_beta, dart_of_interval) if maps else arrays
 
 
 def topology_ok(problem, node, complete=False):
-    return all(genus_zero(*_arrangement_faces(problem, node, a, complete), complete=complete)
+    return all(genus_zero_darts(*_arrangement_darts(problem, node, a, complete), complete)
                for a in range(problem["A"]))
 
 
@@ -244,6 +249,31 @@ def _later_need(problem, depth):
     return sum(problem["constraints"][c]["n_beta"] or 1 for c in problem["order"][depth + 1:])
 
 
+class _Gluing:
+    """Which connections of arrangement alpha keep a genus-0 partial node at genus 0
+    (topology.boundary_labels), from one labelling of its open darts."""
+
+    def __init__(self, problem, node, alpha):
+        nxt, face_of, glue, n_faces, self.beta, self.interval = _arrangement_darts(problem, node, alpha, False, True)
+        self.cyc, comp = boundary_labels(nxt, face_of, glue, n_faces)
+        self.comp = comp[face_of]
+        self.pieces = node["pieces"]
+        self.reversed = [alpha >= 1 and f for f in node["flips"]]
+
+    def ok(self, x, y):
+        return self.cyc[x] == self.cyc[y] or self.comp[x] != self.comp[y]
+
+    def gap(self, k, g):
+        """The gap dart where an interval inserted into piece k after position g goes."""
+        p = self.pieces[k]
+        return self.beta[p[(g + 1) % len(p)] if self.reversed[k] else p[g]] + 1
+
+    def insert_ok(self, k, g, dart):
+        """An interval inserted into piece k after position g (a new piece when k is past the last)
+        may be glued to `dart`."""
+        return k >= len(self.pieces) or self.ok(self.gap(k, g), dart)
+
+
 def children(problem, node):
     """All children of node: every topologically valid way to insert the dissection boundary
     intervals of the next connection constraint (§5.2, Fig. 14a).
@@ -279,30 +309,31 @@ def children(problem, node):
             return  # with A ≥ 3 the group's interval count is fixed: these slots cannot all be closed
         (b, alpha), rest = slots[0], slots[1:]
         f = cur["form"][b][alpha]
+        glu = _Gluing(problem, cur, alpha)
+        db = glu.beta[b]
         for m in todo:
             iv = ivs[m]
-            if iv["shape"] == alpha and (iv["rev"], iv["mir"]) == f[:2]:
-                done = close(cur, b, alpha, ("e", m))
-                if topology_ok(problem, done):
-                    grow(done, rest, [x for x in todo if x != m], n_beta)
+            if iv["shape"] == alpha and (iv["rev"], iv["mir"]) == f[:2] and glu.ok(db, glu.interval[m]):
+                grow(close(cur, b, alpha, ("e", m)), rest, [x for x in todo if x != m], n_beta)
         if n_beta >= cap:
             return
         for k, g, flip in _placements(problem, cur, cur["betas"][b][1]):
+            if not glu.insert_ok(k, g, db):
+                continue
             conn = [None] * A
             conn[alpha] = ("a", b)
             nxt, nb = _insert(problem, cur, k, g, flip, c, tuple(conn), toggle_rev(f), alpha)
             _set_conn(nxt, b, alpha, ("a", nb))
-            if not topology_ok(problem, nxt):
-                continue
             grow(nxt, rest + [(nb, x) for x in range(A) if x != alpha], todo, n_beta + 1)
 
     if room < (con["n_beta"] or 1):
         return out
+    glu = _Gluing(problem, node, a)
     for k, g, flip in _placements(problem, node, None):
+        if not glu.insert_ok(k, g, glu.interval[root]):
+            continue
         conn = [None] * A
         conn[a] = ("e", root)
         first, b0 = _insert(problem, node, k, g, flip, c, tuple(conn), identity_form(problem["n_theta"]), a)
-        if not topology_ok(problem, first):
-            continue
         grow(first, [(b0, x) for x in range(A) if x != a], [m for m in con["members"] if m != root], 1)
     return out

@@ -15,8 +15,9 @@ level above it and each worker runs the M/2 tests when its expansion reaches dep
 The surviving frontier is expanded best bound first; an exact answer
 (objective 0) ends the search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
-(LeafQueue).  At 3M/4 a worker stops running the full-geometry test where it has stopped
-pruning, and samples it from then on (NlpPolicy).  The threshold is min(15°, 1.5·τ_min), τ_min
+(LeafQueue).  At M/2 and 3M/4 a worker stops running the full-geometry test where it has
+stopped pruning, and samples it from then on (NlpPolicy); a frontier node left untested is
+ordered by its eq. 3 bound.  The threshold is min(15°, 1.5·τ_min), τ_min
 the best max angular error so far (kept per worker, so the result depends only on the seed and
 the worker count unless the time limit cuts the search short).
 """
@@ -63,25 +64,31 @@ class NlpPolicy:
     """Whether to run the full-geometry test on the next node that passed eq. 3, per test depth.
 
     Pruning only saves time (a skipped test never loses a solution), and an eq. 4–5 test costs
-    0.5–1 s, as much as expanding a small subtree.  Its worth depends on the pair of shapes: at M/2
-    it pruned 55 of 56 dog ↔ bone nodes that passed eq. 3 and 0 of 129 on exact_pair(3, 2); at 3M/4
-    on the K = 3 exact pairs 0 of 150–1 000.  Used at 3M/4 and where the M/2 tests run during the
-    expansion (a frontier cut above M/2), not for the frontier's M/2 tests, whose bounds order it.
-    So every node is tested until `warm` tests were made at that depth; after that, while fewer
-    than `min_rate` of them pruned, only every `sample`-th node is (to keep the rate current).
-    Counts, not times, decide: the result depends only on seed and workers."""
+    0.5–3.5 s, as much as expanding a small subtree.  Its worth depends on the pair of shapes: at M/2
+    it pruned 55 of 56 dog ↔ bone nodes that passed eq. 3 on partitions with a 12.8° pair and 0 of
+    107 on partitions whose pairs are all below 12°, 0 of 129 on exact_pair(3, 2); at 3M/4 on the
+    K = 3 exact pairs 0 of 150–1 000.  So every node is tested until `warm` tests were made at that
+    depth; after that, while fewer than `min_rate` of them pruned, only every `gap`-th node is, the
+    gap doubling (from `sample` up to `max_gap`) after each sampled test that did not prune and
+    falling back to `sample` after one that did.  Counts, not times, decide: the result depends only
+    on seed and workers."""
 
-    def __init__(self, warm=6, min_rate=0.1, sample=4):
-        self.warm, self.min_rate, self.sample = warm, min_rate, sample
+    def __init__(self, warm=6, min_rate=0.1, sample=4, max_gap=64):
+        self.warm, self.min_rate, self.sample, self.max_gap = warm, min_rate, sample, max_gap
         self.counts = {}
 
     def want(self, depth):
-        c = self.counts.setdefault(depth, [0, 0, 0])  # tested, pruned, passed eq. 3
+        c = self.counts.setdefault(depth, [0, 0, 0, self.sample])  # tested, pruned, since last test, gap
         c[2] += 1
-        return c[0] < self.warm or c[1] >= self.min_rate * c[0] or c[2] % self.sample == 0
+        if c[0] < self.warm or c[1] >= self.min_rate * c[0] or c[2] >= c[3]:
+            c[2] = 0
+            return True
+        return False
 
     def tested(self, depth, pruned):
         c = self.counts[depth]
+        if c[0] >= self.warm and c[1] < self.min_rate * c[0]:
+            c[3] = self.sample if pruned else min(self.max_gap, 2 * c[3])
         c[0] += 1
         c[1] += int(pruned)
 
@@ -375,9 +382,11 @@ def _bound_share(args):
     """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at 15°): (bounds, stats).
 
     A bound is None for a pruned node and inf for one left untested at the deadline (it is
-    still expanded, after the tested ones, and tested at depth 3M/4).  The tests run in the
+    still expanded, after the tested ones, and tested at depth 3M/4); where NlpPolicy skips the
+    full-geometry test it is eq. 3's (a lower bound of eq. 4–5's, so such a node is not put last).  The tests run in the
     workers, not in the parent, so that every core prunes the frontier."""
     problem, nodes, deadline = args
     stats = _new_stats()
-    out = [prune_test(problem, n, DEG15, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
+    policy = NlpPolicy()
+    out = [prune_test(problem, n, DEG15, stats, policy) if time.monotonic() <= deadline else math.inf for n in nodes]
     return out, stats

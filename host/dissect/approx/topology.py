@@ -11,9 +11,15 @@ A complete, valid arrangement is a sphere (V - E + F = 2, nothing open).  For a 
 one we use that gluing never lowers the genus and that opening a gap never raises it,
 so every connected component must have genus 0; a connection that makes the genus
 positive (Fig. 15) can never be repaired and is rejected.
+
+The check runs for every candidate insertion of the tree search (≈ 3 000 per second per
+worker on dog ↔ bone), so it is compiled (numba) and works on flat dart arrays.
 """
+import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def _find(parent, i):
     while parent[i] != i:
         parent[i] = parent[parent[i]]
@@ -21,10 +27,71 @@ def _find(parent, i):
     return i
 
 
-def _union(parent, a, b):
-    ra, rb = _find(parent, a), _find(parent, b)
-    if ra != rb:
-        parent[ra] = rb
+@njit(cache=True)
+def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
+    """nxt[d]: the next dart of d's face; face_of[d]: its face; glue[d]: the dart glued to d or -1.
+    complete: every dart must be glued and the result one sphere.
+
+    True when every connected component has genus 0 (and, if complete, the whole is one sphere)."""
+    n = len(nxt)
+    if complete:
+        for d in range(n):
+            if glue[d] < 0:
+                return False
+    # vertices: the tail slot of every dart; gluing d~e identifies tail(d)=head(e)=tail(next e) and vice versa
+    vpar = np.arange(n)
+    fpar = np.arange(n_faces)
+    for d in range(n):
+        e = glue[d]
+        if e > d:
+            for a, b in ((d, nxt[e]), (nxt[d], e)):
+                ra, rb = _find(vpar, a), _find(vpar, b)
+                if ra != rb:
+                    vpar[ra] = rb
+            ra, rb = _find(fpar, face_of[d]), _find(fpar, face_of[e])
+            if ra != rb:
+                fpar[ra] = rb
+    comp = np.empty(n_faces, np.int64)
+    for f in range(n_faces):
+        comp[f] = _find(fpar, f)
+    chi_b = np.zeros(n_faces, np.int64)  # per component root: V - E + F + boundary cycles (2 for a disc family of genus 0)
+    used = np.zeros(n_faces, np.bool_)
+    for f in range(n_faces):
+        chi_b[comp[f]] += 1
+        used[comp[f]] = True
+    v_seen = np.zeros(n, np.bool_)
+    for d in range(n):
+        c = comp[face_of[d]]
+        r = _find(vpar, d)
+        if not v_seen[r]:
+            v_seen[r] = True
+            chi_b[c] += 1
+        if glue[d] < 0 or d < glue[d]:
+            chi_b[c] -= 1
+    # boundary cycles: from an open dart, turn around its head vertex through glued darts to the next open one
+    b_seen = np.zeros(n, np.bool_)
+    for d in range(n):
+        if glue[d] >= 0 or b_seen[d]:
+            continue
+        chi_b[comp[face_of[d]]] += 1
+        cur = d
+        while not b_seen[cur]:
+            b_seen[cur] = True
+            e = nxt[cur]
+            guard = 0
+            while glue[e] >= 0:
+                e = nxt[glue[e]]
+                guard += 1
+                if guard > n:
+                    return False
+            cur = e
+    roots = 0
+    for f in range(n_faces):
+        if used[f]:
+            roots += 1
+            if chi_b[f] != 2:  # χ = 2 - 2g - b
+                return False
+    return not complete or roots == 1
 
 
 def genus_zero(faces, glue, complete):
@@ -33,62 +100,48 @@ def genus_zero(faces, glue, complete):
 
     Returns True when every connected component has genus 0 (and, if complete, the whole is one sphere)."""
     n = sum(len(f) for f in faces)
-    nxt = [0] * n
-    face_of = [0] * n
+    nxt = np.empty(n, np.int64)
+    face_of = np.empty(n, np.int64)
     for fi, f in enumerate(faces):
         for i, d in enumerate(f):
             nxt[d] = f[(i + 1) % len(f)]
             face_of[d] = fi
-    if complete and len(glue) != n:
-        return False
-    # vertices: the tail slot of every dart; gluing d~e identifies tail(d)=head(e)=tail(next e) and vice versa
-    vpar = list(range(n))
-    fpar = list(range(len(faces)))
+    g = np.full(n, -1, np.int64)
     for d, e in glue.items():
-        if d < e:
-            _union(vpar, d, nxt[e])
-            _union(vpar, nxt[d], e)
-            _union(fpar, face_of[d], face_of[e])
-    comp_of_face = [_find(fpar, i) for i in range(len(faces))]
-    comps = {}
-    for c in comp_of_face:
-        comps.setdefault(c, [0, 0, 0, 0])  # V, E, F, boundary cycles
-    for fi in range(len(faces)):
-        comps[comp_of_face[fi]][2] += 1
-    seen_v = set()
+        g[d] = e
+    return bool(genus_zero_darts(nxt, face_of, g, len(faces), complete))
+
+
+@njit(cache=True)
+def boundary_labels(nxt, face_of, glue, n_faces):
+    """(boundary cycle of every open dart, -1 for glued ones; connected component of every face).
+
+    In a genus-0 partial arrangement, gluing two open darts keeps every component at genus 0
+    exactly when they lie on the same boundary cycle (it splits in two) or in different
+    components (they merge): two cycles of one component joined would add a handle.  So one
+    labelling answers the check for every candidate connection of a slot."""
+    n = len(nxt)
+    fpar = np.arange(n_faces)
     for d in range(n):
-        c = comp_of_face[face_of[d]]
-        r = _find(vpar, d)
-        if r not in seen_v:
-            seen_v.add(r)
-            comps[c][0] += 1
-        if d in glue:
-            if d < glue[d]:
-                comps[c][1] += 1
-        else:
-            comps[c][1] += 1
-    # boundary cycles: from an open dart, turn around its head vertex through glued darts to the next open one
-    seen_b = set()
+        e = glue[d]
+        if e > d:
+            ra, rb = _find(fpar, face_of[d]), _find(fpar, face_of[e])
+            if ra != rb:
+                fpar[ra] = rb
+    comp = np.empty(n_faces, np.int64)
+    for f in range(n_faces):
+        comp[f] = _find(fpar, f)
+    cyc = np.full(n, -1, np.int64)
+    k = 0
     for d in range(n):
-        if d in glue or d in seen_b:
+        if glue[d] >= 0 or cyc[d] >= 0:
             continue
-        c = comp_of_face[face_of[d]]
-        comps[c][3] += 1
         cur = d
-        while cur not in seen_b:
-            seen_b.add(cur)
+        while cyc[cur] < 0:
+            cyc[cur] = k
             e = nxt[cur]
-            guard = 0
-            while e in glue:
+            while glue[e] >= 0:
                 e = nxt[glue[e]]
-                guard += 1
-                if guard > n:
-                    return False
             cur = e
-    for V, E, F, B in comps.values():
-        chi = V - E + F
-        if (2 - chi - B) != 0:  # 2 - 2g - b = chi  ->  g = (2 - chi - b) / 2
-            return False
-    if complete and len(comps) != 1:
-        return False
-    return True
+        k += 1
+    return cyc, comp
