@@ -15,9 +15,8 @@ level above it and each worker runs the M/2 tests when its expansion reaches dep
 The surviving frontier is expanded best bound first; an exact answer
 (objective 0) ends the search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
-(LeafQueue).  At M/2 and 3M/4 a worker stops running the full-geometry test where it has
-stopped pruning, and samples it from then on (NlpPolicy); a frontier node left untested is
-ordered by its eq. 3 bound.  The threshold is min(15°, 1.5·τ_min), τ_min
+(LeafQueue).  At 3M/4 (and at M/2 when the frontier was cut above it) a worker stops running
+the full-geometry test where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is min(15°, 1.5·τ_min), τ_min
 the best max angular error so far (kept per worker, so the result depends only on the seed and
 the worker count unless the time limit cuts the search short).
 """
@@ -70,10 +69,11 @@ class NlpPolicy:
     K = 3 exact pairs 0 of 150–1 000.  So every node is tested until `warm` tests were made at that
     depth; after that, while fewer than `min_rate` of them pruned, only every `gap`-th node is, the
     gap doubling (from `sample` up to `max_gap`) after each sampled test that did not prune and
-    falling back to `sample` after one that did.  Counts, not times, decide: the result depends only
-    on seed and workers."""
+    falling back to `sample` after one that did.  Used at 3M/4 and where the M/2 tests run during
+    the expansion, not for the frontier's M/2 tests (_bound_share).  Counts, not times, decide: the
+    result depends only on seed and workers."""
 
-    def __init__(self, warm=6, min_rate=0.1, sample=4, max_gap=64):
+    def __init__(self, warm=3, min_rate=0.1, sample=4, max_gap=64):
         self.warm, self.min_rate, self.sample, self.max_gap = warm, min_rate, sample, max_gap
         self.counts = {}
 
@@ -382,11 +382,11 @@ def _bound_share(args):
     """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at 15°): (bounds, stats).
 
     A bound is None for a pruned node and inf for one left untested at the deadline (it is
-    still expanded, after the tested ones, and tested at depth 3M/4); where NlpPolicy skips the
-    full-geometry test it is eq. 3's (a lower bound of eq. 4–5's, so such a node is not put last).  The tests run in the
+    still expanded, after the tested ones, and tested at depth 3M/4).  Every node is tested (no
+    NlpPolicy): the bounds order the frontier, and with the policy's eq. 3 bounds for the skipped
+    nodes exact_pair(3, 4) lost its exact answer (0.883/0.848 instead of 0.999/0.999 in 200 s).  The tests run in the
     workers, not in the parent, so that every core prunes the frontier."""
     problem, nodes, deadline = args
     stats = _new_stats()
-    policy = NlpPolicy()
-    out = [prune_test(problem, n, DEG15, stats, policy) if time.monotonic() <= deadline else math.inf for n in nodes]
+    out = [prune_test(problem, n, DEG15, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
     return out, stats
