@@ -28,6 +28,52 @@ def _find(parent, i):
 
 
 @njit(cache=True)
+def _union(parent, a, b):
+    ra, rb = _find(parent, a), _find(parent, b)
+    if ra != rb:
+        parent[ra] = rb
+
+
+@njit(cache=True)
+def _face_components(face_of, glue, n_faces):
+    """The connected component (a root face) of every face, faces joined by glued darts."""
+    fpar = np.arange(n_faces)
+    for d in range(len(glue)):
+        if glue[d] > d:
+            _union(fpar, face_of[d], face_of[glue[d]])
+    comp = np.empty(n_faces, np.int64)
+    for f in range(n_faces):
+        comp[f] = _find(fpar, f)
+    return comp
+
+
+@njit(cache=True)
+def _boundary_cycles(nxt, glue):
+    """(cycle of every open dart, -1 for glued ones; number of cycles, -1 when a walk does not close).
+
+    From an open dart, turn around its head vertex through glued darts to the next open one."""
+    n = len(nxt)
+    cyc = np.full(n, -1, np.int64)
+    k = 0
+    for d in range(n):
+        if glue[d] >= 0 or cyc[d] >= 0:
+            continue
+        cur = d
+        while cyc[cur] < 0:
+            cyc[cur] = k
+            e = nxt[cur]
+            guard = 0
+            while glue[e] >= 0:
+                e = nxt[glue[e]]
+                guard += 1
+                if guard > n:
+                    return cyc, -1
+            cur = e
+        k += 1
+    return cyc, k
+
+
+@njit(cache=True)
 def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
     """nxt[d]: the next dart of d's face; face_of[d]: its face; glue[d]: the dart glued to d or -1.
     complete: every dart must be glued and the result one sphere.
@@ -40,25 +86,15 @@ def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
                 return False
     # vertices: the tail slot of every dart; gluing d~e identifies tail(d)=head(e)=tail(next e) and vice versa
     vpar = np.arange(n)
-    fpar = np.arange(n_faces)
     for d in range(n):
         e = glue[d]
         if e > d:
-            for a, b in ((d, nxt[e]), (nxt[d], e)):
-                ra, rb = _find(vpar, a), _find(vpar, b)
-                if ra != rb:
-                    vpar[ra] = rb
-            ra, rb = _find(fpar, face_of[d]), _find(fpar, face_of[e])
-            if ra != rb:
-                fpar[ra] = rb
-    comp = np.empty(n_faces, np.int64)
-    for f in range(n_faces):
-        comp[f] = _find(fpar, f)
-    chi_b = np.zeros(n_faces, np.int64)  # per component root: V - E + F + boundary cycles (2 for a disc family of genus 0)
-    used = np.zeros(n_faces, np.bool_)
+            _union(vpar, d, nxt[e])
+            _union(vpar, nxt[d], e)
+    comp = _face_components(face_of, glue, n_faces)
+    chi_b = np.zeros(n_faces, np.int64)  # per component: V - E + F + boundary cycles, 2 at genus 0 (χ = 2 - 2g - b)
     for f in range(n_faces):
         chi_b[comp[f]] += 1
-        used[comp[f]] = True
     v_seen = np.zeros(n, np.bool_)
     for d in range(n):
         c = comp[face_of[d]]
@@ -68,28 +104,19 @@ def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
             chi_b[c] += 1
         if glue[d] < 0 or d < glue[d]:
             chi_b[c] -= 1
-    # boundary cycles: from an open dart, turn around its head vertex through glued darts to the next open one
-    b_seen = np.zeros(n, np.bool_)
+    cyc, k = _boundary_cycles(nxt, glue)
+    if k < 0:
+        return False
+    first = np.full(k, -1, np.int64)
     for d in range(n):
-        if glue[d] >= 0 or b_seen[d]:
-            continue
-        chi_b[comp[face_of[d]]] += 1
-        cur = d
-        while not b_seen[cur]:
-            b_seen[cur] = True
-            e = nxt[cur]
-            guard = 0
-            while glue[e] >= 0:
-                e = nxt[glue[e]]
-                guard += 1
-                if guard > n:
-                    return False
-            cur = e
+        if cyc[d] >= 0 and first[cyc[d]] < 0:
+            first[cyc[d]] = d
+            chi_b[comp[face_of[d]]] += 1
     roots = 0
     for f in range(n_faces):
-        if used[f]:
+        if comp[f] == f:
             roots += 1
-            if chi_b[f] != 2:  # χ = 2 - 2g - b
+            if chi_b[f] != 2:
                 return False
     return not complete or roots == 1
 
@@ -120,28 +147,5 @@ def boundary_labels(nxt, face_of, glue, n_faces):
     exactly when they lie on the same boundary cycle (it splits in two) or in different
     components (they merge): two cycles of one component joined would add a handle.  So one
     labelling answers the check for every candidate connection of a slot."""
-    n = len(nxt)
-    fpar = np.arange(n_faces)
-    for d in range(n):
-        e = glue[d]
-        if e > d:
-            ra, rb = _find(fpar, face_of[d]), _find(fpar, face_of[e])
-            if ra != rb:
-                fpar[ra] = rb
-    comp = np.empty(n_faces, np.int64)
-    for f in range(n_faces):
-        comp[f] = _find(fpar, f)
-    cyc = np.full(n, -1, np.int64)
-    k = 0
-    for d in range(n):
-        if glue[d] >= 0 or cyc[d] >= 0:
-            continue
-        cur = d
-        while cyc[cur] < 0:
-            cyc[cur] = k
-            e = nxt[cur]
-            while glue[e] >= 0:
-                e = nxt[glue[e]]
-            cur = e
-        k += 1
-    return cyc, comp
+    cyc, _ = _boundary_cycles(nxt, glue)
+    return cyc, _face_components(face_of, glue, n_faces)
