@@ -267,7 +267,10 @@ def expand(problem, nodes, ctx):
             # only grows with depth, and it costs ~10 ms where a node's children cost ~70 ms
             if not _orientation_ok(problem, n, threshold(tau[0]), stats):
                 return
-        for ch in model.children(problem, n):
+        # children whose largest piece has the fewest intervals first: long chains of intervals on one
+        # piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s: 1 512 complete
+        # solutions screened, 13 under 15°, instead of 335 and 2; exact pairs unchanged)
+        for ch in sorted(model.children(problem, n), key=lambda c: max(len(p) for p in c["pieces"])):
             dfs(ch)
 
     for n in nodes:
