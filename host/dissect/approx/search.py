@@ -15,9 +15,10 @@ level above it and each worker runs the M/2 tests when its expansion reaches dep
 The surviving frontier is expanded best bound first; an exact answer
 (objective 0) ends the search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
-(LeafQueue).  At 3M/4 (and at M/2 when the frontier was cut above it) a worker stops running
-the full-geometry test where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is min(15°, 1.5·τ_min), τ_min
-the best max angular error so far (kept per worker, so the result depends only on the seed and
+(LeafQueue); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
+(and at M/2 when the frontier was cut above it) a worker stops running the full-geometry test
+where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
+min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result depends only on the seed and
 the worker count unless the time limit cuts the search short).
 """
 import heapq
@@ -39,6 +40,7 @@ EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
 # dog ↔ bone nodes at 23.4° whose optimum is 12.8°, 200 none, in the same time (0.6–3 s: the
 # tests stop at the threshold or converge first)
 PRUNE_EVALS = 200
+DRAIN_SHARE = 0.15  # of a worker's time, kept for solving queued leaves after the expansion
 
 
 def threshold(tau_min):
@@ -135,7 +137,10 @@ def screen_leaf(problem, node, thr, stats, ctx):
     if ctx["prune"] and lb > thr:
         stats["pruned_mip"] += 1
         return None
-    if implausible_pieces(T, angles, thE, 2 * thr):
+    if thE is None or implausible_pieces(T, angles, thE, 2 * thr):
+        # thE is None when the MIP stopped at its time limit without a solution: no directions to
+        # judge the pieces by, and its bound (HiGHS's dual bound, 0 here) would put the leaf first;
+        # the three such dog ↔ bone leaves solved to 94–153° with 50–70 % overlap
         stats["rejected_shape"] += 1
         return None
     return bound
@@ -212,6 +217,10 @@ def expand(problem, nodes, ctx):
     sols = []
     tau = [math.inf]
     deadline = ctx["deadline"]
+    # the expansion stops early enough to solve the best queued leaves: at the deadline the queue
+    # held dog ↔ bone leaves with eq. 3 bounds of 12.7–14.9° that were never solved
+    t0 = time.monotonic()
+    expand_until = deadline - DRAIN_SHARE * max(0.0, deadline - t0) if math.isfinite(deadline) else deadline
     M = problem["M"]
     d2 = ctx["d2"]
     policy = NlpPolicy()
@@ -236,7 +245,7 @@ def expand(problem, nodes, ctx):
             record(evaluate_leaf(problem, leaf, stats, ctx, bound))
 
     def dfs(n):
-        if time.monotonic() > deadline or stats["nodes"] > ctx["node_limit"]:
+        if time.monotonic() > expand_until or stats["nodes"] > ctx["node_limit"]:
             return
         if sols and sols[0]["obj"] < EXACT:
             return  # an exact dissection: the objective cannot go lower
@@ -247,13 +256,13 @@ def expand(problem, nodes, ctx):
                 drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
-            leaves = _leaves_under(problem, n, ctx["leaf_limit"], deadline)
+            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until)
             if not leaves:
                 return
             if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
                 return
             for leaf in leaves:
-                if time.monotonic() > deadline:
+                if time.monotonic() > expand_until:
                     return
                 queue.push(screen_leaf(problem, leaf, threshold(tau[0]), stats, ctx), leaf)
             drain()
