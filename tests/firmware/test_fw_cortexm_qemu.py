@@ -133,17 +133,27 @@ def test_fw_cortexm_modbus_on_usart2(qemu):
         assert pty, f"QEMU did not name serial1's pty: {head!r}"
         client = ModbusSerialClient(port=pty.group(0).decode(), baudrate=19200, parity="N", timeout=1, retries=4)
         assert client.connect()
-        regs = client.read_input_registers(0, count=30, device_id=1).registers
+
+        def ask(request, function):
+            # RTU has no transaction ids: the late answer to a retried request can arrive as the
+            # answer to the next one (seen once in a CI run), so an answer to another function is skipped
+            for _ in range(4):
+                r = request()
+                if r.function_code & 0x7F == function:
+                    return r
+            raise AssertionError(f"no answer to function {function} in 4 requests")
+
+        regs = ask(lambda: client.read_input_registers(0, count=30, device_id=1), 4).registers
         assert regs[0] == 0 and regs[18] == 15 and regs[29] == 101
-        refused = client.write_coil(0, True, device_id=1)
+        refused = ask(lambda: client.write_coil(0, True, device_id=1), 5)
         assert refused.isError() and refused.exception_code == 1
         board.send(b"$40=1\n")
         board.read_until(rb"ok\r\n")
         line = b"G1X1F600"
         words = [(line[i] << 8) | line[i + 1] for i in range(0, len(line), 2)]
-        assert not client.write_registers(100, [1, len(line)] + words, device_id=1).isError()
+        assert not ask(lambda: client.write_registers(100, [1, len(line)] + words, device_id=1), 16).isError()
         for _ in range(100):
-            regs = client.read_input_registers(0, count=30, device_id=1).registers
+            regs = ask(lambda: client.read_input_registers(0, count=30, device_id=1), 4).registers
             if regs[27:29] == [1, 0] and regs[0] == 0 and regs[18] == 15:
                 break
             time.sleep(0.05)
