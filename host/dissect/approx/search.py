@@ -18,8 +18,8 @@ expansion meets them and wait in one queue per worker, best eq. 3 bound first, f
 (LeafQueue); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
 (and at M/2 when the frontier was cut above it) a worker stops running the full-geometry test
 where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
-min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result depends only on the seed and
-the worker count unless the time limit cuts the search short).
+min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
+depends only on the seed and the worker count unless the time limit cuts the search short).
 """
 import heapq
 import math
