@@ -153,3 +153,35 @@ def test_snapped_interval_ends_meet_junctions_between_samples():
         on_vertex = [i for i, u in enumerate(grid[s]) if np.min(np.abs(vert - u)) < 1e-9]
         ends = {iv[1] for pr in part for iv in pr[:2] if iv[0] == s}
         assert all(abs(pos[s][i] - grid[s][i]) < 1e-9 for i in on_vertex if i not in ends)
+
+
+def test_parity_fix_moves_the_arc_count_that_rounding_left_furthest_from_its_length():
+    from host.dissect.approx.dissect import equal_parity
+
+    # shape 1 (odd, 49) has an unshared 12.55 h arc at 13 and shape 0 a 10.47 h arc at 10: one
+    # more segment on the 10.47 arc costs 0.06 h of rounding, one more on the 12.55 arc 0.1 h
+    arcs = [np.array([20, 10, 18]), np.array([4, 10, 4, 4, 10, 13, 4])]
+    lengths = [np.array([19.85, 10.47, 17.77]), np.array([3.97, 9.74, 3.97, 3.97, 9.74, 12.55, 3.97])]
+    shared = [np.zeros(3, bool), np.array([1, 1, 1, 1, 1, 0, 1], bool)]
+    counts, out = equal_parity([48, 49], arcs, lengths, shared)
+    assert [list(a) for a in out] == [[20, 11, 18], [4, 10, 4, 4, 10, 13, 4]]
+    assert [list(a) for a in arcs] == [[20, 10, 18], [4, 10, 4, 4, 10, 13, 4]]  # inputs untouched
+
+
+def test_three_piece_pair_with_piece_corners_between_samples_gets_an_exact_partition():
+    # exact_pair(3, 1): counts 48 / 49 after rounding the arcs; the old parity fix gave the 12.55 h
+    # arc a 14th segment, its true partner spans 12.6 segments of the other shape, and the best
+    # partition snapped to ΣQ̄ = 0.54 instead of 0
+    from host.dissect.approx.correspond import snap_ends
+    from host.dissect.approx.shapes import arc_positions
+
+    a, b, _ = exact_pair(3, 1)
+    scaled = equalise_areas([a, b])[0]
+    pts, h, _ = discretise(scaled, 96)
+    lo, hi = interval_limits([len(p) for p in pts], 3)
+    parts = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=8, keep=2,
+                            node_limit=20000, pair_cost=0.3)
+    outlines = [s["outline"] for s in scaled]
+    grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
+    snapped = [sum(q[2] for q in snap_ends(outlines, grid, p, h)[1]) for p in parts]
+    assert min(snapped) < 0.01, snapped

@@ -32,8 +32,8 @@ def discretise(shapes, segments):
     (None for a shape without corners))."""
     counts = segment_counts(shapes, segments)
     h0 = sum(perimeter(s["outline"]) for s in shapes) / sum(counts)
-    arcs = shared_arc_counts([s["outline"] for s in shapes], counts, h0)
-    counts, arcs = equal_parity(counts, arcs)
+    arcs, lengths, shared = shared_arc_counts([s["outline"] for s in shapes], counts, h0)
+    counts, arcs = equal_parity(counts, arcs, lengths, shared)
     res = [resample_at_corners(s["outline"], n, counts=a) for s, n, a in zip(shapes, counts, arcs)]
     pts = [p for p, _ in res]
     counts = [len(p) for p in pts]
@@ -48,8 +48,9 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
     An exact dissection maps a piece edge onto arcs of both shapes; corresponding intervals
     need the same number of segments, and rounding each arc on its own can give 13 on one
     shape and 12 on the other, so that the true pair is not even a candidate.  Arc lengths
-    within `tol`·h of their neighbours in sorted order share one count.  None for a shape
-    without corners (uniform resampling)."""
+    within `tol`·h of their neighbours in sorted order share one count.  Returns (counts, arc
+    lengths in units of h, whether each arc's group holds an arc of another shape), each None
+    for a shape without corners (uniform resampling)."""
     per_shape = []
     for pts, n in zip(outlines, counts):
         pts = np.asarray(pts, float)
@@ -61,40 +62,75 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
         per_shape.append(np.array([(cum[c[(i + 1) % len(c)]] - cum[c[i]]) % cum[-1] or cum[-1] for i in range(len(c))]))
     flat = sorted((L, a, i) for a, ls in enumerate(per_shape) if ls is not None for i, L in enumerate(ls))
     out = [None if ls is None else np.zeros(len(ls), int) for ls in per_shape]
+    shared = [None if ls is None else np.zeros(len(ls), bool) for ls in per_shape]
     group = []
     for item in flat + [(np.inf, -1, -1)]:
         if group and item[0] - group[-1][0] > tol * h:
             k = max(1, int(round(np.mean([g[0] for g in group]) / h)))
+            across = len({a for _, a, _ in group}) > 1
             for _, a, i in group:
                 out[a][i] = k
+                shared[a][i] = across
             group = []
         group.append(item)
-    return out
+    return out, [None if ls is None else ls / h for ls in per_shape], shared
 
 
-def equal_parity(counts, arcs):
+def equal_parity(counts, arcs, lengths=None, shared=None):
     """Segment counts (and arc counts) with one parity on every shape.
 
     In arrangement α every dissection interval β is external (one member on shape α) or
     adjacent to another (the two pair up), so shape α's segments number Σ_β L_β minus an even
     count: all shapes' counts have the parity of Σ_β L_β, and boundaries whose counts differ
     in parity have no partition into corresponding intervals at all (most often with three
-    shapes, whose groups cannot absorb an odd difference).  A shape of the minority parity
-    gets one more segment, on its longest arc whose count no other shape shares (the shared
-    counts are the arcs an exact dissection maps onto each other)."""
+    shapes, whose groups cannot absorb an odd difference).  Each shape of the other parity gets
+    one segment more or less on one arc: the arc and sign that move its count least away from
+    its length (`lengths`, in units of h), among the arcs whose count no other shape shares
+    (`shared`: the arcs an exact dissection maps onto each other keep equal counts); the parity
+    kept is the one that costs less in total (ties: the majority's).  Why not always +1 on the
+    longest arc: on a constructed 3-piece pair that turned a 12.55 h arc from 13 segments into
+    14, while its partner (inside a longer arc of the other shape) spans 12.6, so the true pair
+    was no candidate and the §5.1 search missed the exact partition.
+    Without lengths every arc counts as its own length (a count change costs 1 everywhere)."""
     totals = [int(sum(a)) if a is not None else n for n, a in zip(counts, arcs)]
+    if lengths is None:
+        lengths = [None if a is None else a.astype(float) for a in arcs]
+    if shared is None:
+        shared = [None if a is None else np.array([any(int(k) in set(b.tolist()) for j, b in enumerate(arcs)
+                                                       if j != i and b is not None) for k in a])
+                  for i, a in enumerate(arcs)]
+
+    def fix(i):
+        """(cost, arc index or None, step) of the cheapest parity change of shape i."""
+        if arcs[i] is None:
+            return (1.0, None, 1)
+        a, ls = arcs[i], lengths[i]
+        own = [j for j in range(len(a)) if not shared[i][j]] or list(range(len(a)))
+        best = None
+        for j in own:
+            for step in (1, -1):
+                if a[j] + step < 1:
+                    continue
+                cost = abs(a[j] + step - ls[j]) - abs(a[j] - ls[j])
+                key = (round(cost, 9), -a[j], -step)
+                if best is None or key < best[0]:
+                    best = (key, j, step)
+        return (best[0][0], best[1], best[2])
+
+    fixes = [fix(i) for i in range(len(totals))]
+    cost = {p: sum(f[0] for t, f in zip(totals, fixes) if t % 2 != p) for p in (0, 1)}
     odd = sum(t % 2 for t in totals)
-    parity = 1 if odd * 2 > len(totals) else 0
+    majority = 1 if odd * 2 > len(totals) else 0
+    parity = majority if cost[majority] <= cost[1 - majority] + 1e-9 else 1 - majority
     counts, arcs = list(counts), [None if a is None else a.copy() for a in arcs]
     for i, t in enumerate(totals):
         if t % 2 == parity:
             continue
-        if arcs[i] is None:
-            counts[i] += 1
-            continue
-        others = {int(k) for j, a in enumerate(arcs) if j != i and a is not None for k in a}
-        own = [j for j in range(len(arcs[i])) if int(arcs[i][j]) not in others] or list(range(len(arcs[i])))
-        arcs[i][max(own, key=lambda j: arcs[i][j])] += 1
+        _, j, step = fixes[i]
+        if j is None:
+            counts[i] += step
+        else:
+            arcs[i][j] += step
     return counts, arcs
 
 
