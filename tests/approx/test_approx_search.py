@@ -65,6 +65,12 @@ def test_two_workers_give_the_one_worker_answer(tree):
     two, _ = tree_search(problem, ctx, workers=2, seed=3)
     assert one and one[0]["obj"] < 1e-6
     assert [round(s["obj"], 9) for s in one[:1]] == [round(s["obj"], 9) for s in two[:1]]
+    # an exact find stops the other worker; what is returned was recorded by the first exact find's
+    # node count, so a second run returns the same solutions
+    again, _ = tree_search(problem, ctx, workers=2, seed=3)
+    first = min(s["at"] for s in two if s["obj"] < 1e-3)
+    assert all(s["at"] <= first for s in two)
+    assert [(s["at"], s["node"]["betas"]) for s in two] == [(s["at"], s["node"]["betas"]) for s in again]
 
 
 def test_implausible_pieces_are_never_a_tiling(tree):

@@ -34,13 +34,25 @@ from host.dissect.approx.assemble import arrangement_report, place
 from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, implausible_pieces, solve_geometry
 
 DEG15 = math.radians(15.0)
-EXACT = 1e-9  # objective of an exact dissection (eq. 1 is ≥ 0)
+# objective (eq. 1, ≥ 0; max angle in radians plus λ·Σ squared edge errors in units of h) at which a
+# dissection counts as exact and the search stops.  Not 0: interval ends snapped off the sample grid
+# leave a residue — exact_pair(3, 1)'s exact connectivity solves to 0.007° and went on searching
+# its partition and the next one until the time limit (65 s + 79 s)
+EXACT = 1e-3
 # SLSQP evaluations for the eq. 4–5 pruning test.  A budget too small prunes wrongly (the test
 # stops above the bound): from eq. 3's edge directions (initial_x), 60 evaluations left 2 of 10
 # dog ↔ bone nodes at 23.4° whose optimum is 12.8°, 200 none, in the same time (0.6–3 s: the
 # tests stop at the threshold or converge first)
 PRUNE_EVALS = 200
 DRAIN_SHARE = 0.15  # of a worker's time, kept for solving queued leaves after the expansion
+# The smallest node count at which some worker of the running tree_search recorded an exact
+# dissection (a shared value, inherited by the forked workers).  Every worker stops once its own
+# count passes it, and solutions recorded after it are dropped, so the result is the one every
+# run gets (each worker's order is fixed) while the other workers stop soon after the first exact
+# find: on exact_pair(3, 1) one worker found the exact connectivity at its node 65 and the other
+# went on for 60 s.
+_EXACT_AT = None
+NEVER = 1 << 62
 
 
 def threshold(tau_min):
@@ -229,14 +241,21 @@ def expand(problem, nodes, ctx):
     def record(sol):
         if sol is None:
             return
+        sol["at"] = stats["nodes"]
+        if sol["obj"] < EXACT and _EXACT_AT is not None:
+            with _EXACT_AT.get_lock():
+                _EXACT_AT.value = min(_EXACT_AT.value, stats["nodes"])
         sols.append(sol)
         sols.sort(key=lambda s: (s["obj"], s["err"]))
         del sols[ctx["keep"]:]
         tau[0] = min(tau[0], sol["err"])
 
+    def exact_found():
+        return (sols and sols[0]["obj"] < EXACT) or (_EXACT_AT is not None and _EXACT_AT.value < stats["nodes"])
+
     def drain(final=False):
         while queue.due(final):
-            if time.monotonic() > deadline or (sols and sols[0]["obj"] < EXACT):
+            if time.monotonic() > deadline or exact_found():
                 return
             lb, leaf, bound = queue.pop()
             if ctx["prune"] and lb > threshold(tau[0]):
@@ -247,8 +266,8 @@ def expand(problem, nodes, ctx):
     def dfs(n):
         if time.monotonic() > expand_until or stats["nodes"] > ctx["node_limit"]:
             return
-        if sols and sols[0]["obj"] < EXACT:
-            return  # an exact dissection: the objective cannot go lower
+        if exact_found():
+            return  # an exact dissection here or in another worker: the objective cannot go lower
         stats["nodes"] += 1
         if n["depth"] == M:
             if model.complete_ok(problem, n):
@@ -349,6 +368,8 @@ def tree_search(problem, ctx, workers=1, seed=0):
     ctx["front_depth"] = front[0]["depth"] if front else d1
     rng = np.random.default_rng(seed)
     tie = rng.permutation(len(front))
+    global _EXACT_AT
+    _EXACT_AT = mp.get_context("fork").Value("q", NEVER)
     pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(front) > 1 else None
     try:
         if ctx["prune"] and ctx["front_depth"] == d1:
@@ -373,9 +394,10 @@ def tree_search(problem, ctx, workers=1, seed=0):
         if pool is not None:
             pool.close()
             pool.join()
+        stop, _EXACT_AT = _EXACT_AT.value, None
     sols = []
     for s, st in results:
-        sols.extend(s)
+        sols.extend(x for x in s if x["at"] <= stop)
         _add_stats(stats, st)
     sols.sort(key=lambda s: (s["obj"], s["err"]))
     return sols[:ctx["keep"]], stats
