@@ -1,11 +1,10 @@
 """`make bench-approx`: IoU, max angular error, wall time and pruning speed-up of approximate dissection.
 
 Cases: the constructed exact 2-piece pair (bar ↔ square, M = 4) with its known correspondences,
-and the constructed exact 3-piece pair of seed 3 (M = 6) with the §5.1 partition of ΣQ̄ = 0 into
-2K constraints, each searched with and without the pruning tests (the speed-up, to the exact
-answer or to the time limit); constructed exact pairs through
-the whole pipeline (correspondence search included); the two naturalistic pairs of
-examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
+and the constructed exact 3-piece pair of seed 1 through the whole pipeline, each searched with
+and without the pruning tests (the speed-up, to the exact answer or to the time limit: then the
+ratio is a lower bound); constructed exact pairs through the whole pipeline (correspondence
+search included); the two naturalistic pairs of examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
 Usage: bench_approx.py [--quick] [--workers N] [--natural-time S]
 """
 import argparse
@@ -20,9 +19,8 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from host.dissect.approx.construct import exact_pair  # noqa: E402
-from host.dissect.approx.correspond import best_partitions, edge_vectors  # noqa: E402
-from host.dissect.approx.dissect import discretise, dissect, interval_limits  # noqa: E402
-from host.dissect.approx.shapes import equalise_areas, read_shape  # noqa: E402
+from host.dissect.approx.dissect import dissect  # noqa: E402
+from host.dissect.approx.shapes import read_shape  # noqa: E402
 from host.errors import JobFailed  # noqa: E402
 
 BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
@@ -49,15 +47,6 @@ def run(name, shapes, K, **kw):
     return row
 
 
-def exact_partition(shapes, K, segments):
-    """The §5.1 search's best partition with ΣQ̄ = 0 and 2K constraints (an exact pair's own answer), or None."""
-    pts, h, _ = discretise(equalise_areas(shapes)[0], segments)
-    lo, hi = interval_limits([len(p) for p in pts], K)
-    parts = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=2 * K + 2, keep=4,
-                            node_limit=20000)
-    return next((p for p in parts if len(p) == 2 * K and sum(q[2] for q in p) < 1e-9), None)
-
-
 def speedup(rows, name, shapes, K, time_limit, **kw):
     """The same search with and without the pruning tests; appends both rows, returns (without/with wall time, rows)."""
     p = run(f"{name}, pruning", shapes, K, time_limit=time_limit, **kw)
@@ -78,15 +67,12 @@ def main():
     ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,
                                                     segments=36, correspondences=[TRUE]))
     if not a.quick:
-        sa, sb, _ = exact_pair(3, 3)
-        part = exact_partition([sa, sb], 3, 96)
-        if part is not None:
-            ratios.append(("constructed K=3 seed 3 (M = 6)",) + speedup(
-                rows, "constructed exact pair K=3 seed 3, ΣQ̄=0 partition", [sa, sb], 3, a.speedup_time, segments=96,
-                correspondences=[part], workers=a.workers))
+        sa, sb, _ = exact_pair(3, 1)
+        ratios.append(("constructed K=3 seed 1, full pipeline",) + speedup(
+            rows, "constructed exact pair K=3 seed 1, full pipeline", [sa, sb], 3, a.speedup_time, workers=a.workers))
     rows.append(run("bar-square, full pipeline", [BAR, SQUARE], 2, segments=36, time_limit=a.pipeline_time,
                     workers=a.workers))
-    for K, seed in ([(2, 0)] if a.quick else [(2, 0), (2, 1), (3, 0)]):
+    for K, seed in ([(2, 0)] if a.quick else [(2, 0), (2, 1), (3, 0), (3, 2)]):
         sa, sb, _ = exact_pair(K, seed)
         rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline", [sa, sb], K,
                         time_limit=a.pipeline_time, workers=a.workers))
@@ -107,8 +93,13 @@ def main():
     for name, ratio, p, q in ratios:
         def cell(r):
             return f"{r['wall_s']}" + (f" ({r['max_angle_deg']:.2f}°)" if "max_angle_deg" in r else " (none found)")
-        both = "iou" in p and "iou" in q
-        print(f"| {name} | {cell(p)} | {cell(q)} | {f'{ratio:.2f}×' if both else '— (a run hit the time limit)'} |")
+        if "iou" in p and "iou" in q:
+            r = f"{ratio:.2f}×"
+        elif "iou" in p:
+            r = f"≥ {ratio:.1f}× (without pruning: none within its time limit)"
+        else:
+            r = "— (the pruned search found none)"
+        print(f"| {name} | {cell(p)} | {cell(q)} | {r} |")
 
 
 if __name__ == "__main__":
