@@ -140,8 +140,13 @@ def test_expansion_fills_every_slot_of_a_group():
 
 def test_segment_counts_get_one_parity():
     # every shape's count is Σ L_β minus pairs of adjacent intervals: all of one parity
-    counts, arcs = equal_parity([30, 39, 34], [None, np.array([10, 12, 17]), np.array([12, 10, 12])])
+    # lengths at their counts: every change costs one segment of rounding, so the longest arc that no
+    # other shape's arc shares (17) takes it
+    arcs = [None, np.array([10, 12, 17]), np.array([12, 10, 12])]
+    lengths = [None, np.array([10.0, 12.0, 17.0]), np.array([12.0, 10.0, 12.0])]
+    shared = [None, np.array([True, True, False]), np.array([True, True, True])]
+    counts, arcs = equal_parity([30, 39, 34], arcs, lengths, shared)
     totals = [counts[0], int(arcs[1].sum()), int(arcs[2].sum())]
     assert len({t % 2 for t in totals}) == 1
-    assert list(arcs[1]) == [10, 12, 18]  # the longest arc whose count no other shape shares
-    assert equal_parity([22, 26], [None, None]) == ([22, 26], [None, None])
+    assert list(arcs[1]) == [10, 12, 18]
+    assert equal_parity([22, 26], [None, None], [None, None], [None, None]) == ([22, 26], [None, None])

@@ -76,7 +76,7 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
     return out, [None if ls is None else ls / h for ls in per_shape], shared
 
 
-def equal_parity(counts, arcs, lengths=None, shared=None):
+def equal_parity(counts, arcs, lengths, shared):
     """Segment counts (and arc counts) with one parity on every shape.
 
     In arrangement α every dissection interval β is external (one member on shape α) or
@@ -90,15 +90,9 @@ def equal_parity(counts, arcs, lengths=None, shared=None):
     kept is the one that costs less in total (ties: the majority's).  Why not always +1 on the
     longest arc: on a constructed 3-piece pair that turned a 12.55 h arc from 13 segments into
     14, while its partner (inside a longer arc of the other shape) spans 12.6, so the true pair
-    was no candidate and the §5.1 search missed the exact partition.
-    Without lengths every arc counts as its own length (a count change costs 1 everywhere)."""
+    was no candidate and the §5.1 search missed the exact partition.  `lengths` and `shared` are
+    shared_arc_counts' (None for a shape without corners)."""
     totals = [int(sum(a)) if a is not None else n for n, a in zip(counts, arcs)]
-    if lengths is None:
-        lengths = [None if a is None else a.astype(float) for a in arcs]
-    if shared is None:
-        shared = [None if a is None else np.array([any(int(k) in set(b.tolist()) for j, b in enumerate(arcs)
-                                                       if j != i and b is not None) for k in a])
-                  for i, a in enumerate(arcs)]
 
     def fix(i):
         """(cost, arc index or None, step) of the cheapest parity change of shape i."""

@@ -13,7 +13,7 @@ take half the time left; nodes they did not reach are expanded after the tested 
 the M/2 level is too large to generate (frontier_limit), the frontier is the last complete
 level above it and each worker runs the M/2 tests when its expansion reaches depth M/2.
 The surviving frontier is expanded best bound first; an exact answer
-(objective 0) ends the search.  Complete solutions are screened (eq. 3, the shape test) as the
+(objective under EXACT) ends every worker's search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
 (LeafQueue); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
 (and at M/2 when the frontier was cut above it) a worker stops running the full-geometry test
