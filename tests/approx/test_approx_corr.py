@@ -121,21 +121,29 @@ def test_naturalistic_pair_gets_partitions_with_few_constraints():
     assert all((c == 1).all() for c in covered)  # a partition: every segment exactly once
 
 
+def _searched_partitions(K, seed, keep):
+    """exact_pair(K, seed) at the search resolution: (outlines, sample arc positions, samples, h, best partitions)."""
+    from host.dissect.approx.shapes import arc_positions
+
+    a, b, _ = exact_pair(K, seed)
+    scaled = equalise_areas([a, b])[0]
+    pts, h, _ = discretise(scaled, 96)
+    lo, hi = interval_limits([len(p) for p in pts], K)
+    parts = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=2 * K + 2, keep=keep,
+                            node_limit=20000, pair_cost=0.3)
+    outlines = [s["outline"] for s in scaled]
+    return outlines, [arc_positions(o, p) for o, p in zip(outlines, pts)], pts, h, parts
+
+
 def test_snapped_interval_ends_meet_junctions_between_samples():
     # exact_pair(3, 4): two junctions of piece edges on one shape are not corners, so the sample grid
     # misses them and the best partition has ΣQ̄ ≈ 0.5 h; moving the interval ends off the grid
     # brings it near 0, the returned positions reproduce the reported Q̄, and corner samples stay put
     from host.dissect.approx.correspond import snap_ends
-    from host.dissect.approx.shapes import arc_lengths, arc_positions, points_at
+    from host.dissect.approx.shapes import arc_lengths, points_at
 
-    a, b, _ = exact_pair(3, 4)
-    scaled = equalise_areas([a, b])[0]
-    pts, h, _ = discretise(scaled, 96)
-    lo, hi = interval_limits([len(p) for p in pts], 3)
-    part = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=8, keep=1,
-                           node_limit=20000, pair_cost=0.3)[0]
-    outlines = [s["outline"] for s in scaled]
-    grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
+    outlines, grid, pts, h, parts = _searched_partitions(3, 4, keep=1)
+    part = parts[0]
     assert np.allclose(points_at(outlines[0], grid[0]), pts[0], atol=1e-9)
     pos, snapped = snap_ends(outlines, grid, part, h)
     before, after = sum(q[2] for q in part), sum(q[2] for q in snapped)
@@ -173,15 +181,7 @@ def test_three_piece_pair_with_piece_corners_between_samples_gets_an_exact_parti
     # arc a 14th segment, its true partner spans 12.6 segments of the other shape, and the best
     # partition snapped to ΣQ̄ = 0.54 instead of 0
     from host.dissect.approx.correspond import snap_ends
-    from host.dissect.approx.shapes import arc_positions
 
-    a, b, _ = exact_pair(3, 1)
-    scaled = equalise_areas([a, b])[0]
-    pts, h, _ = discretise(scaled, 96)
-    lo, hi = interval_limits([len(p) for p in pts], 3)
-    parts = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=8, keep=2,
-                            node_limit=20000, pair_cost=0.3)
-    outlines = [s["outline"] for s in scaled]
-    grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
+    outlines, grid, _, h, parts = _searched_partitions(3, 1, keep=2)
     snapped = [sum(q[2] for q in snap_ends(outlines, grid, p, h)[1]) for p in parts]
     assert min(snapped) < 0.01, snapped
