@@ -1,5 +1,6 @@
 """Unit checks of the approximate-dissection building blocks on plain data."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -114,3 +115,13 @@ def test_equal_area_scaling_only_when_areas_differ():
     assert areas == pytest.approx([10.0, 10.0])
     # each scaled about its own centroid
     assert np.allclose(Polygon(out[1]["outline"]).centroid.coords[0], Polygon(c["outline"]).centroid.coords[0])
+
+
+def test_highs_diagnostics_do_not_reach_stdout(capfd):
+    # HiGHS writes some MIP diagnostics to fd 1 itself; the eq. 3 MIP runs with fd 1 on /dev/null
+    from host.dissect.approx.optimize import _stdout_silenced
+
+    with _stdout_silenced():
+        os.write(1, b"HighsMipSolverData::transformNewIntegerFeasibleSolution tmpSolver.run();\n")
+    os.write(1, b"after\n")
+    assert capfd.readouterr().out == "after\n"

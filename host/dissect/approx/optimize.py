@@ -11,13 +11,34 @@ coefficient matrix C over the angle variables (pieces' θ, then the free θ̂ of
 constraints not yet placed, eq. 4's G̃).  Objective terms carry their target t;
 closure terms carry their piece.
 """
+import contextlib
 import math
+import os
+import sys
 
 import nlopt
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 LAMBDA = 0.01
+
+
+@contextlib.contextmanager
+def _stdout_silenced():
+    """HiGHS (inside scipy's milp) prints some MIP diagnostics straight to file descriptor 1
+    whatever its output options say ("HighsMipSolverData::transformNewIntegerFeasibleSolution
+    tmpSolver.run();"); kerf's stdout carries its own result lines, so fd 1 points at
+    /dev/null for the call.  The search processes are single-threaded."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(null)
+        os.close(saved)
 
 
 def form_rows(form, off, L):
@@ -376,8 +397,9 @@ def orientation_bound(T, time_limit=5.0):
     lb = np.concatenate([np.full(K, -math.pi), -wrap, [0]])
     ub = np.concatenate([np.full(K, math.pi), wrap, [math.pi]])
     integrality = np.concatenate([np.zeros(K), np.ones(m), [0]])
-    res = milp(c, constraints=LinearConstraint(A, -np.inf, hi), integrality=integrality, bounds=Bounds(lb, ub),
-               options={"time_limit": time_limit, "disp": False})
+    with _stdout_silenced():
+        res = milp(c, constraints=LinearConstraint(A, -np.inf, hi), integrality=integrality, bounds=Bounds(lb, ub),
+                   options={"time_limit": time_limit, "disp": False})
     bound = getattr(res, "mip_dual_bound", None)
     if res.x is None:
         return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
