@@ -305,6 +305,17 @@ static uint8_t gc_check_arc(uint16_t *value_words, uint8_t axis_words, uint8_t i
     return STATUS_OK;
 }
 
+/* kerf: a target more than 2^23 steps out cannot be followed in single-precision step arithmetic
+ * (segment preparation would never finish a step and lock up the main loop, real-time commands
+ * included); such a target is refused as invalid. */
+static bool target_in_step_range(const float *target)
+{
+    for (uint8_t i = 0; i < N_AXIS; i++) {
+        if (!(fabsf(target[i] * settings.steps_per_mm[i]) < 8388608.0f)) return false;
+    }
+    return true;
+}
+
 uint8_t gc_execute_line(char *line)
 {
     memset(&gc_block, 0, sizeof gc_block);
@@ -467,15 +478,13 @@ uint8_t gc_execute_line(char *line)
             break;
         default: break;
         }
-        if (axis_command == AXIS_COMMAND_MOTION_MODE) {
-            /* kerf: a target more than 2^23 steps out cannot be followed in single-precision step
-             * arithmetic (segment preparation would never finish a step and lock up the main loop,
-             * real-time commands included); refuse it as an invalid target. */
-            for (uint8_t i = 0; i < N_AXIS; i++) {
-                if (!(fabsf(gc_block.values.xyz[i] * settings.steps_per_mm[i]) < 8388608.0f))
-                    FAIL(STATUS_GCODE_INVALID_TARGET);
-            }
-        }
+        /* Every target a motion will go to: a move's or a jog's, G28/G30's intermediate point and
+         * stored position (xyz holds offsets, not targets, for G10, G92 and G43.1). */
+        bool go_home = gc_block.non_modal_command == NON_MODAL_GO_HOME_0 || gc_block.non_modal_command == NON_MODAL_GO_HOME_1;
+        if ((axis_command == AXIS_COMMAND_MOTION_MODE || (go_home && axis_command)) &&
+            !target_in_step_range(gc_block.values.xyz))
+            FAIL(STATUS_GCODE_INVALID_TARGET);
+        if (go_home && !target_in_step_range(gc_block.values.ijk)) FAIL(STATUS_GCODE_INVALID_TARGET);
     }
 
     if (gc_block.modal.motion == MOTION_MODE_NONE) {

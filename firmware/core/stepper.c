@@ -304,6 +304,7 @@ static bool prep_fetch_block(void)
 static float prep_integrate_segment(float *dt_out)
 {
     float dt_max = DT_SEGMENT, dt = 0.0f, time_var = dt_max, mm_var, speed_var;
+    bool stalled = false;
     float mm_remaining = pl_block->millimeters;
     float minimum_mm = mm_remaining - prep.req_mm_increment;
     if (minimum_mm < 0.0f) minimum_mm = 0.0f;
@@ -335,6 +336,18 @@ static float prep_integrate_segment(float *dt_out)
             break;
         case RAMP_CRUISE:
             mm_var = mm_remaining - prep.maximum_speed * time_var;
+            if (mm_var == mm_remaining) {
+                /* kerf: far from the end of a long block at a slow feed, the distance of one time step
+                 * is below float resolution and the segment would never reach its step (the main loop,
+                 * real-time commands included, locked up: $J=G91X51899F1).  Cruise speed is constant,
+                 * so go to the step's position and take the time it needs instead; after a step, end. */
+                if (mm_remaining <= minimum_mm) {
+                    stalled = true;
+                    break;
+                }
+                mm_var = minimum_mm;
+                time_var = (mm_remaining - mm_var) / prep.maximum_speed;
+            }
             if (mm_var < prep.decelerate_after) {
                 time_var = (mm_remaining - prep.decelerate_after) / prep.maximum_speed;
                 mm_remaining = prep.decelerate_after;
@@ -357,6 +370,7 @@ static float prep_integrate_segment(float *dt_out)
             mm_remaining = prep.mm_complete;
             prep.current_speed = prep.exit_speed;
         }
+        if (stalled) break;
         dt += time_var;
         if (dt < dt_max) {
             time_var = dt_max - dt;

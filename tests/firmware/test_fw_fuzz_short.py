@@ -21,13 +21,10 @@ SEEDS = REPO / "firmware" / "fuzz" / "corpus"
 SECONDS = 6
 
 # (source file, what) of known open findings in the core, with their inputs in the issue notes.
-CAST = "is outside the range of representable values of type"
-OPEN_FINDINGS = {
-    # (fixed since: gcode.c G10 P>255, system.c $-N=, motion.c G4 P>4294 s, settings.c $N=huge)
-    ("motion.c", f"{CAST} 'unsigned short'"),  # mc_arc_segments: a NaN segment count passes the clamp
-    ("stepper.c", f"{CAST} 'unsigned int'"),   # st_prep_buffer: n_step from a NaN step count
-    ("stepper.c", "timeout in st_prep_buffer"),  # G0X18888888: a move past float precision never ends
-}
+# Fixed since: gcode.c G10 P>255, system.c $-N=, motion.c G4 P>4294 s, settings.c $N=huge,
+# motion.c NaN arc segment counts, stepper.c targets past 2^23 steps (G0X18888888, G28Z6309760),
+# stepper.c a slow cruise far from a long block's end ($J=G91X51899F1): segment preparation hung.
+OPEN_FINDINGS = set()
 
 
 @pytest.fixture(scope="module")

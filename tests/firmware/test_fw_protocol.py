@@ -107,6 +107,18 @@ def test_fw_error_15_jog_beyond_travel(sim):
     sim.wait_state("Idle")
 
 
+def test_fw_error_33_targets_beyond_step_precision(sim):
+    # more than 2^23 steps out (80 steps/mm on X, 400 on Z): refused, whatever the command
+    for line in ("G0X120000", "G1Z30000F100", "$J=G91X-110000F1000", "G28Z6309760", "G53G0X-110000"):
+        _, final = sim.send(line)
+        assert final == "error:33", line
+    sim.ok("G92X100000")                    # an offset is not a target
+    sim.ok("G92.1")
+    sim.ok("G28")                           # the stored position (origin) is in range
+    sim.wait_state("Idle")
+    assert "MPos:0.000,0.000,0.000" in sim.status()
+
+
 def test_fw_error_7_corrupt_coordinate_record(make_sim, tmp_path):
     s = make_sim()
     s.ok("G10L2P2X5")

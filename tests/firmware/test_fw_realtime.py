@@ -100,6 +100,23 @@ def test_fw_jog_and_jog_cancel(make_sim):
     assert "MPos:0.000" in s.status()
 
 
+def test_fw_slow_long_jog_keeps_the_main_loop_alive(make_sim):
+    # 51 899 mm at 1 mm/min: one segment time moves the head less than float resolution at that
+    # distance from the block's end; segment preparation used to loop there for ever (fuzz finding)
+    s = make_sim(speed="1")
+    s.ok("$J=G91X51899F1")
+    s.wait_state("Jog", timeout_s=5)
+    time.sleep(0.5)
+    x = float(s.status().split("MPos:")[1].split(",")[0])
+    assert 0 < x < 0.1                      # moving, at its feed
+    s.write(b"\x85")
+    s.wait_state("Idle", timeout_s=5)
+    s.ok("G1X-51899F1")                     # the same in a cut move: answered, then reset
+    s.wait_state("Run", timeout_s=5)
+    s.write(b"\x18")
+    assert s.expect("ALARM:") == "ALARM:3"
+
+
 def test_fw_overrides(make_sim):
     s = make_sim(speed="1")
     for _ in range(12):                     # clear the Ov refresh counter
