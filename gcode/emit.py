@@ -152,7 +152,8 @@ def framing_moves(bounds, profile):
 
 # ---------------------------------------------------------------- text per dialect
 
-def _num(v, digits):
+def number(v, digits):
+    """v with at most `digits` decimals, no trailing zeros, never "-0"."""
     s = f"{v:.{digits}f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
 
@@ -167,7 +168,7 @@ def _comment(text, dialect):
 def _coords(words, x, y, z, k, digits):
     for name, v in (("X", x), ("Y", y), ("Z", z)):
         if v is not None:
-            words.append(name + _num(v * k, digits))
+            words.append(name + number(v * k, digits))
 
 
 def preamble(profile):
@@ -211,15 +212,15 @@ def render(moves, profile):
             out.append(_comment(m[1], dialect))
         elif op == "tool_on":
             cmd = m[2] if laser else "M3"
-            out.append(f"{cmd} S{_num(m[1], 3)}")
+            out.append(f"{cmd} S{number(m[1], 3)}")
         elif op == "tool_off":
             out.append("M5")
         elif op == "power":
-            out.append(f"S{_num(m[1], 3)}")
+            out.append(f"S{number(m[1], 3)}")
         elif op == "air":
             out.append("M8" if m[1] else "M9")
         elif op == "dwell":
-            out.append(f"G4 P{_num(m[1] * 1000, 0)}" if dialect == "marlin" else f"G4 P{_num(m[1], 3)}")
+            out.append(f"G4 P{number(m[1] * 1000, 0)}" if dialect == "marlin" else f"G4 P{number(m[1], 3)}")
         elif op == "rapid":
             words = ["G0"]
             _coords(words, m[1], m[2], m[3], k, digits)
@@ -229,7 +230,7 @@ def render(moves, profile):
             words = ["G1"]
             _coords(words, m[1], m[2], m[3], k, digits)
             if m[4] != last_f:
-                words.append("F" + _num(m[4] * k, 1 if not inch else 3))
+                words.append("F" + number(m[4] * k, 1 if not inch else 3))
                 last_f = m[4]
             out.append(" ".join(words))
             pos = [m[1] if m[1] is not None else pos[0], m[2] if m[2] is not None else pos[1]]
@@ -237,9 +238,9 @@ def render(moves, profile):
             _, x, y, z, cx, cy, cw, f = m
             words = ["G2" if cw else "G3"]
             _coords(words, x, y, z, k, digits)
-            words += ["I" + _num((cx - pos[0]) * k, digits), "J" + _num((cy - pos[1]) * k, digits)]
+            words += ["I" + number((cx - pos[0]) * k, digits), "J" + number((cy - pos[1]) * k, digits)]
             if f != last_f:
-                words.append("F" + _num(f * k, 1 if not inch else 3))
+                words.append("F" + number(f * k, 1 if not inch else 3))
                 last_f = f
             out.append(" ".join(words))
             pos = [x, y]

@@ -11,7 +11,7 @@ rapid that runs back over a cut is therefore still seen as a rapid.
 import math
 from dataclasses import dataclass
 
-from host.link import modal
+from gcode import modal
 
 ON = 1e-6
 

@@ -2,7 +2,7 @@
 import time
 
 from host.errors import InputError, JobFailed, MachineFault
-from host.link import modal
+from gcode import modal
 from host.link.codes import describe
 
 

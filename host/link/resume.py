@@ -17,8 +17,10 @@ import json
 import math
 import time
 
+from gcode import modal
+from gcode.emit import number
 from host.errors import InputError, JobFailed, MachineFault
-from host.link import grbl, modal
+from host.link import grbl
 from host.link.journal import DONE, SENT, Journal, journal_path_for
 from host.link.preflight import collect_answer, read_settings
 
@@ -103,12 +105,43 @@ def locate(pos, transitions, first, last):
     return None, None
 
 
+def _fmt(v):
+    return number(v, 4)
+
+
+def restore_lines(state, at=None):
+    """Lines that bring a controller, tool off, to `at` (x, y, z; default the state's position)
+    and then into `state`'s modes with the tool as it was — the preamble of a resume."""
+    x, y, z = at if at is not None else (state.x, state.y, state.z)
+    out = ["M5", "M9", "G21G90" + state.plane + state.wcs + "G94"]
+    # raise first if the target is above, so a router does not drag through the part
+    out.append(f"G0Z{_fmt(max(z, state.z))}")
+    out.append(f"G0X{_fmt(x)}Y{_fmt(y)}")
+    out.append(f"G0Z{_fmt(z)}")
+    if state.flood:
+        out.append("M8")
+    if state.mist:
+        out.append("M7")
+    out.append(f"F{_fmt(state.feed)}")
+    out.append(f"{state.spindle}S{_fmt(state.s)}" if state.spindle != "M5" else f"S{_fmt(state.s)}")
+    tail = ""
+    if state.units == "G20":
+        tail += "G20"
+    if state.distance == "G91":
+        tail += "G91"
+    if state.feed_mode == "G93":
+        tail += "G93"
+    if tail:
+        out.append(tail)
+    return out
+
+
 def continuation(before, after, pos):
     """The rest of line (before → after) from `pos`, in absolute mm."""
-    x, y, z = (modal.fmt(v) for v in (after.x, after.y, after.z))
+    x, y, z = (_fmt(v) for v in (after.x, after.y, after.z))
     if after.motion in ("G2", "G3") and after.arc:
         cx, cy = after.arc
-        return f"{after.motion}X{x}Y{y}Z{z}I{modal.fmt(cx - pos[0])}J{modal.fmt(cy - pos[1])}"
+        return f"{after.motion}X{x}Y{y}Z{z}I{_fmt(cx - pos[0])}J{_fmt(cy - pos[1])}"
     return f"{'G0' if after.motion == 'G0' else 'G1'}X{x}Y{y}Z{z}"
 
 
@@ -134,13 +167,13 @@ def plan_resume(journal, texts, pos, position_trusted):
         pos = approx
     if partial:
         before, after = transitions[k]
-        pre = modal.restore_lines(replace_tool(after, before), at=pos)
+        pre = restore_lines(replace_tool(after, before), at=pos)
         tail = pre.pop() if pre[-1].startswith(("G20", "G91", "G93")) else None
         lines = pre + [continuation(before, after, pos)] + ([tail] if tail else [])
         start = k + 1
     else:
         state = transitions[k][1] if k >= 0 else modal.Modal()
-        lines = modal.restore_lines(state, at=pos)
+        lines = restore_lines(state, at=pos)
         start = k + 1
     # the preamble's own G0 moves change the motion mode: the first line resumed names its own
     first = modal.words(texts[start]) if start < len(texts) else []

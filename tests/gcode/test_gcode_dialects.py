@@ -5,8 +5,9 @@ from pathlib import Path
 
 import pytest
 
+from gcode import modal
 from gcode.check import check_program
-from gcode.reader import cutting, read_program
+from gcode.reader import GcodeError, cutting, read_program
 
 HERE = Path(__file__).parent
 PIECES = HERE / "data" / "golden.pieces.json"
@@ -74,3 +75,26 @@ def test_router_dialects(tmp_path, profile):
     if profile == "linuxcnc-router":
         assert lines[0] == "%" and lines[-1] == "%" and "T1 M6" in lines
         assert all(not l.startswith(";") for l in lines) and any(l.startswith("(") for l in lines)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_reader_and_sender_follow_the_same_program(tmp_path, profile):
+    # one interpreter: the reader's segment ends are the positions the sender's states give
+    text, _ = _job(tmp_path, profile)
+    segs = read_program(text)
+    lines = text.splitlines()
+    after = {k + 1: t for k, (_, t) in enumerate(modal.states([modal.strip_comments(l).upper().replace(" ", "")
+                                                                 for l in lines]))}
+    assert segs and all(s["end"] == pytest.approx((after[s["line"]].x, after[s["line"]].y, after[s["line"]].z))
+                        for s in segs)
+
+
+def test_reader_reads_radius_arcs_and_refuses_what_it_cannot_follow():
+    ij = read_program("G21\nG0X0Y0\nM3S100\nG2X10Y0I5J0F300\n")[-1]
+    r = read_program("G21\nG0X0Y0\nM3S100\nG2X10Y0R5F300\n")[-1]
+    assert r["centre"] == pytest.approx(ij["centre"]) and r["points"] == pytest.approx(ij["points"])
+    for bad, what in (("G55\nG1X1F100", "line 1: unsupported G55"), ("G0X0\nG1X1K2F100", "line 2: unsupported word K"),
+                      ("G0X0\nG2X1F100", "line 2: G2 needs I/J or R"), ("G1X1Q", "line 1: cannot read 'Q'")):
+        with pytest.raises(GcodeError) as e:
+            read_program(bad)
+        assert str(e.value) == what

@@ -2,7 +2,8 @@
 import pytest
 
 from host.errors import InputError
-from host.link import grbl, modal
+from gcode import modal
+from host.link import grbl
 from host.link.journal import ACKED, DONE, SENT, Journal
 from host.link.resume import continuation, locate, plan_resume
 

@@ -1,14 +1,34 @@
-"""Following a G-code program's modal state line by line: what a resume must restore.
+"""Following a G-code program's modal state line by line: kerf's one G-code interpreter.
 
-This is the sender's view of the program (GRBL 1.1 dialect as kerf writes it): position in
-work coordinates (mm), motion mode, distance and units modes, plane, coordinate system,
-feed mode, feed, tool (M3/M4/M5 and S) and coolant after every line.
+`step(state, text)` gives the state after a line: position in work coordinates (mm), motion
+mode, distance and units modes, plane, coordinate system, feed mode, feed, tool (M3/M4/M5 and
+S), coolant and the centre of an arc line.  The sender follows a job with it (what a resume
+must restore, host/link/), the laser-safety check matches traces to its moves (hil_sim/), and
+`gcode.reader` turns its states into motion segments.
+
+Two readings of a line: the sender's (`words`: lines kerf already cleaned; anything it does not
+know is left alone) and the reader's (`strict_words` + `step(..., lineno=N)`: a word or code
+outside what `gcode.reader` can follow raises GcodeError naming the line).
 """
 import math
 import re
 from dataclasses import dataclass, replace
 
 _WORD = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
+_ANY_CASE_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+
+# what the strict reading follows: G4/G17/G40/G49/G54/G61/G64/G94 and M0–M2/M6/M30/M84/M400
+# change nothing a motion segment records; G18/G19, G53, G55–G59, G93 and probing would
+# change positions or feeds in ways gcode.reader does not model, so they are refused there
+_READ_G = {0, 1, 2, 3, 4, 17, 20, 21, 40, 49, 54, 61, 64, 90, 91, 94}
+_READ_M = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 30, 84, 400}
+_READ_LETTERS = set("GMXYZIJFSPTR")
+
+
+class GcodeError(ValueError):
+    def __init__(self, line, problem):
+        self.line, self.problem = line, problem
+        super().__init__(f"line {line}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -30,13 +50,48 @@ class Modal:
     arc: tuple | None = None  # (cx, cy) of the last arc line, work mm
 
 
+def strip_comments(line):
+    line = re.sub(r"\([^)]*\)", " ", line)
+    return line.split(";", 1)[0].strip()
+
+
 def words(text):
+    """(letter, value) pairs of a cleaned, upper-case line; anything else is skipped."""
     return [(m.group(1), float(m.group(2))) for m in _WORD.finditer(text)]
 
 
-def step(state, text):
-    """The modal state after executing line `text` from `state`."""
-    w = words(text)
+def strict_words(text, lineno):
+    """(letter, value) pairs of a comment-free line in any case and spacing, without its line
+    number (N) words; text that is not a word raises GcodeError."""
+    out = []
+    pos = 0
+    text = text.replace(" ", "").replace("\t", "")
+    for m in _ANY_CASE_WORD.finditer(text):
+        if m.start() != pos:
+            raise GcodeError(lineno, f"cannot read {text[pos:m.start()]!r}")
+        out.append((m.group(1).upper(), float(m.group(2))))
+        pos = m.end()
+    if pos != len(text):
+        raise GcodeError(lineno, f"cannot read {text[pos:]!r}")
+    return [w for w in out if w[0] != "N"]
+
+
+def _refuse_unreadable(w, lineno):
+    for letter, val in w:
+        if letter not in _READ_LETTERS:
+            raise GcodeError(lineno, f"unsupported word {letter}")
+        if letter == "G" and round(val, 1) not in _READ_G:
+            raise GcodeError(lineno, f"unsupported G{val:g}")
+        if letter == "M" and int(val) not in _READ_M:
+            raise GcodeError(lineno, f"unsupported M{int(val)}")
+
+
+def step(state, text, lineno=None):
+    """The modal state after executing line `text` (a string, or its (letter, value) words) from
+    `state`.  With `lineno`, the line is held to what gcode.reader follows (GcodeError if not)."""
+    w = words(text) if isinstance(text, str) else list(text)
+    if lineno is not None:
+        _refuse_unreadable(w, lineno)
     scale = 25.4 if state.units == "G20" else 1.0
     new = {}
     axes = {}
@@ -92,6 +147,8 @@ def step(state, text):
         z = state.z + axes["Z"] if rel and "Z" in axes else axes.get("Z", state.z)
         arc = None
         if s.motion in ("G2", "G3"):
+            if lineno is not None and not ij and r is None:
+                raise GcodeError(lineno, f"{s.motion} needs I/J or R")
             arc = arc_centre(state.x, state.y, x, y, ij, r, s.motion)
         s = replace(s, x=x, y=y, z=z, arc=arc)
     return s
@@ -148,34 +205,3 @@ def distance_to_move(p, before, after):
     b = (after.x, after.y, after.z)
     d_xy = distance_to_segment(p[:2], a[:2], b[:2])
     return math.hypot(d_xy, min(abs(p[2] - a[2]), abs(p[2] - b[2])) if a[2] != b[2] else p[2] - a[2])
-
-
-def fmt(v):
-    return f"{v:.4f}".rstrip("0").rstrip(".") if v != 0 else "0"
-
-
-def restore_lines(state, at=None):
-    """Lines that bring a controller, tool off, to `at` (x, y, z; default the state's position)
-    and then into `state`'s modes with the tool as it was — the preamble of a resume."""
-    x, y, z = at if at is not None else (state.x, state.y, state.z)
-    out = ["M5", "M9", "G21G90" + state.plane + state.wcs + "G94"]
-    # raise first if the target is above, so a router does not drag through the part
-    out.append(f"G0Z{fmt(max(z, state.z))}")
-    out.append(f"G0X{fmt(x)}Y{fmt(y)}")
-    out.append(f"G0Z{fmt(z)}")
-    if state.flood:
-        out.append("M8")
-    if state.mist:
-        out.append("M7")
-    out.append(f"F{fmt(state.feed)}")
-    out.append(f"{state.spindle}S{fmt(state.s)}" if state.spindle != "M5" else f"S{fmt(state.s)}")
-    tail = ""
-    if state.units == "G20":
-        tail += "G20"
-    if state.distance == "G91":
-        tail += "G91"
-    if state.feed_mode == "G93":
-        tail += "G93"
-    if tail:
-        out.append(tail)
-    return out
