@@ -374,16 +374,28 @@ def orientation_bound(T, time_limit=5.0):
     pairs = _placed_term_pairs(T, K)
     if pairs is None:
         return 0.0, np.zeros(K), None
-    a, u, g, con = pairs
-    groups = [np.nonzero(con == c)[0] for c in np.unique(con)]
+    a, u, g, _ = pairs
+    # pair groups whose gaps D = u - g·θ turn with ±the same g are one condition on g·θ: the
+    # arc covering all their u (-u for -g) — the same bound below 45°, fewer wrap integers,
+    # and often no cycle left (_cycle_bound)
+    lead = g[np.arange(len(g)), np.argmax(g != 0, axis=1)]
+    flip = np.where(lead < 0, -1.0, 1.0)
+    gu, uu = g * flip[:, None], u * flip
+    keys = {}
+    for i, row in enumerate(map(tuple, gu)):
+        keys.setdefault(row, []).append(i)
     mids, spreads, gs = [], [], []
-    for grp in groups:
-        mid, spread = _covering_arc(u[grp])
+    for row, grp in keys.items():
+        mid, spread = _covering_arc(uu[grp])
         mids.append(mid)
         spreads.append(spread)
-        gs.append(g[grp[0]])
-    mids, spreads, G = np.array(mids), np.array(spreads), np.array(gs).reshape(len(groups), K)
-    m = len(groups)
+        gs.append(row)
+    mids, spreads, G = np.array(mids), np.array(spreads), np.array(gs, dtype=float).reshape(len(gs), K)
+    m = len(gs)
+    closed = _cycle_bound(mids, spreads, G)
+    if closed is not None:
+        lbv, theta = closed
+        return lbv, theta, _theta_E(T, a, u, g, theta)
     nv = K + m + 1  # θ, m_c, t
     it = nv - 1
     # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
@@ -406,6 +418,91 @@ def orientation_bound(T, time_limit=5.0):
     lbv = float(res.x[it]) if res.status == 0 else float(bound if bound is not None else 0.0)
     theta = res.x[:K]
     return lbv, theta, _theta_E(T, a, u, g, theta)
+
+
+def _cycle_bound(mids, spreads, G):
+    """The MIP's optimum in closed form when the constraints' rotation rows G (integer, one per
+    pair group) leave at most one cycle, else None.
+
+    The residuals r_c = mid_c - g_c·θ + 2πn_c can be any vector whose components along the
+    integer left null space Y of G (Y·G = 0) are Y·mid modulo 2π·Y·Z^m.  No cycle (G of full
+    row rank): every r_c = 0 is reachable and the bound is max spread_c/4.  One cycle, y
+    primitive: y·r = b with b = y·mid wrapped to (-π, π], and the least max of spread_c/4 +
+    |r_c|/2 has the cycle's constraints share |b| in proportion to |y_c| as evenly as their
+    spreads allow.  Returns (bound, θ) with θ in [-π, π]."""
+    m, K = G.shape
+    rank = np.linalg.matrix_rank(G) if m else 0
+    r = np.zeros(m)
+    base = spreads.max() / 4 if m else 0.0
+    n = np.zeros(m)
+    if m - rank == 1:
+        y = _integer_left_null(G)
+        if y is None:
+            return None
+        unit = np.flatnonzero(np.abs(y) == 1)
+        if len(unit) == 0:
+            return None  # y·n = k has integer solutions, but finding one needs more than one ±1 entry
+        yb = float(y @ mids)
+        b = math.remainder(yb, 2 * math.pi)
+        k = round((yb - b) / (2 * math.pi))
+        w = np.abs(y)
+        on = w > 0
+        bound = max(base, (abs(b) + float(w[on] @ spreads[on]) / 2) / (2 * w[on].sum()))
+        cap = np.where(on, 2 * bound - spreads / 2, 0.0)
+        # water-filling: |r_c| = min(cap_c, α) with Σ|y_c|·|r_c| = |b|
+        lo, hi = 0.0, float(cap.max()) if on.any() else 0.0
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            if float(w @ np.minimum(cap, mid)) < abs(b):
+                lo = mid
+            else:
+                hi = mid
+        r = np.sign(y) * math.copysign(1.0, b) * np.minimum(cap, hi) * on
+        n[unit[0]] = -k * y[unit[0]]
+    elif m - rank == 0:
+        bound = base
+    else:
+        return None
+    # G·θ = mid - r + 2πn is consistent by construction: least squares solves it exactly
+    theta = np.linalg.lstsq(G, mids - r + 2 * math.pi * n, rcond=None)[0] if m else np.zeros(K)
+    return float(bound), np.remainder(theta + math.pi, 2 * math.pi) - math.pi
+
+
+def _integer_left_null(G):
+    """The primitive integer y with y·G = 0 when G's left null space is one line, else None."""
+    from fractions import Fraction
+    from math import gcd, lcm
+
+    m, K = G.shape
+    rows = [[Fraction(int(round(v))) for v in G[:, j]] for j in range(K)]  # Gᵀ, one equation per piece
+    # reduced row echelon form of Gᵀ over the rationals; the free column gives y
+    piv, r0 = [], 0
+    for c in range(m):
+        p = next((i for i in range(r0, K) if rows[i][c] != 0), None)
+        if p is None:
+            continue
+        rows[r0], rows[p] = rows[p], rows[r0]
+        pv = rows[r0][c]
+        rows[r0] = [v / pv for v in rows[r0]]
+        for i in range(K):
+            if i != r0 and rows[i][c] != 0:
+                f = rows[i][c]
+                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r0])]
+        piv.append(c)
+        r0 += 1
+    free = [c for c in range(m) if c not in piv]
+    if len(free) != 1:
+        return None
+    f = free[0]
+    y = [Fraction(0)] * m
+    y[f] = Fraction(1)
+    for i, c in enumerate(piv):
+        y[c] = -rows[i][f]
+    den = lcm(*(v.denominator for v in y))
+    ints = [int(v * den) for v in y]
+    g = gcd(*ints)
+    y = np.array([v // g for v in ints], dtype=float)
+    return y if np.all(y @ np.rint(G) == 0) else None
 
 
 def _term_phase(T):
