@@ -356,7 +356,8 @@ def initial_x(T, angles=None, E=None, directions=None):
 
 
 def orientation_bound(T, time_limit=5.0):
-    """Eq. 3 as a MIP (HiGHS through scipy.optimize.milp): min t s.t. |φ_i - ψ_i + 2πn_i| ≤ t.
+    """Eq. 3: min t s.t. |φ_i - ψ_i + 2πn_i| ≤ t — in closed form (_cycle_bound) or as a MIP
+    (HiGHS through scipy.optimize.milp).
 
     ψ_i = π·[rev] + (π - θE_j if mirrored else θE_j) + C_i·θ; θE one angle per E row.
     Only placed constraints' terms are used (the free θ̂ columns are dropped), as in §6.1.
@@ -367,7 +368,8 @@ def orientation_bound(T, time_limit=5.0):
     t ≥ spread_c/4 + |mid_c - g_c·θ + 2πm_c|/2, with mid_c and spread_c the centre and
     width of the smallest arc holding constraint c's δ_r.  This equals eq. 3's bound
     whenever that is below 45° and is never smaller, so the pruning decisions at
-    thresholds ≤ 15° are exactly eq. 3's.
+    thresholds ≤ 15° are exactly eq. 3's.  Rows g_c that agree up to sign are one condition
+    (the arc covering both sets of δ), which keeps these properties.
     Returns (lower bound on the max angular error, piece angles, θE per E row — NaN for
     rows of unplaced constraints — or None)."""
     K = T["n_ang"] - len(T["free_angles"])
