@@ -5,30 +5,20 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "config.h"
 #include "fuzz_hal.h"
 #include "gcode.h"
-#include "system.h"
 
 #define MAX_LINES 8
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+static void execute(char *line)
+{
+    if (line[0] && line[0] != '$') (void)gc_execute_line(line);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static int ready;
-    if (!ready) {
-        fuzz_core_init();
-        ready = 1;
-    }
-    fuzz_core_reset();
-    char line[LINE_BUFFER_SIZE];
-    for (int n = 0; n < MAX_LINES && size > 0 && !sys.abort; n++) {
-        size_t used = fuzz_next_line(data, size, line, sizeof line);
-        data += used;
-        size -= used;
-        if (line[0] && line[0] != '$') (void)gc_execute_line(line);
-    }
-    fuzz_core_finish_motion();
+    fuzz_run_lines(data, size, MAX_LINES, execute);
     return 0;
 }

@@ -4,6 +4,7 @@
 #include <stdbool.h>
 #include <string.h>
 
+#include "config.h"
 #include "hal.h"
 #include "motion.h"
 #include "protocol.h"
@@ -107,6 +108,24 @@ void fuzz_core_finish_motion(void)
 {
     if (sys.abort) return;
     protocol_buffer_synchronize();
+}
+
+void fuzz_run_lines(const uint8_t *data, size_t size, int max_lines, void (*execute)(char *line))
+{
+    static bool ready;
+    if (!ready) {
+        fuzz_core_init();
+        ready = true;
+    }
+    fuzz_core_reset();
+    char line[LINE_BUFFER_SIZE];
+    for (int n = 0; n < max_lines && size > 0 && !sys.abort; n++) {
+        size_t used = fuzz_next_line(data, size, line, sizeof line);
+        data += used;
+        size -= used;
+        execute(line);
+    }
+    fuzz_core_finish_motion();
 }
 
 size_t fuzz_next_line(const uint8_t *data, size_t size, char *line, size_t line_cap)

@@ -23,6 +23,10 @@ void fuzz_core_finish_motion(void);
  * letters upper-cased, cut at LINE_BUFFER_SIZE - 1 (protocol.c collect_line
  * and serial.c's real-time filter). Returns the bytes consumed. */
 size_t fuzz_next_line(const uint8_t *data, size_t size, char *line, size_t line_cap);
+/* One input as a fuzz target runs it: the core brought up once and reset, up to
+ * `max_lines` lines cut by fuzz_next_line and each given to `execute` (until a
+ * reset), then the queued motion finished. */
+void fuzz_run_lines(const uint8_t *data, size_t size, int max_lines, void (*execute)(char *line));
 /* The simulated clock in microseconds. */
 uint32_t fuzz_now_us(void);
 void fuzz_advance_us(uint32_t us);

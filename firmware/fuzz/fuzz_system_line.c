@@ -4,6 +4,7 @@
  * RAM, so settings written by one line are read back by the next. */
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "config.h"
 #include "fuzz_hal.h"
@@ -13,22 +14,17 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+static void execute(char *line)
+{
+    char command[LINE_BUFFER_SIZE];
+    command[0] = '$';
+    strncpy(command + 1, line, sizeof command - 2);   /* the line as the protocol's buffer holds it */
+    command[sizeof command - 1] = 0;
+    (void)system_execute_line(command);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static int ready;
-    if (!ready) {
-        fuzz_core_init();
-        ready = 1;
-    }
-    fuzz_core_reset();
-    char line[LINE_BUFFER_SIZE];
-    for (int n = 0; n < MAX_LINES && size > 0 && !sys.abort; n++) {
-        line[0] = '$';
-        size_t used = fuzz_next_line(data, size, line + 1, sizeof line - 1);
-        data += used;
-        size -= used;
-        (void)system_execute_line(line);
-    }
-    fuzz_core_finish_motion();
+    fuzz_run_lines(data, size, MAX_LINES, execute);
     return 0;
 }
