@@ -14,8 +14,7 @@ import math
 import re
 from dataclasses import dataclass, replace
 
-_WORD = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
-_ANY_CASE_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 
 # what the strict reading follows: G4/G17/G40/G49/G54/G61/G64/G94 and M0–M2/M6/M30/M84/M400
 # change nothing a motion segment records; G18/G19, G53, G55–G59, G93 and probing would
@@ -56,8 +55,8 @@ def strip_comments(line):
 
 
 def words(text):
-    """(letter, value) pairs of a cleaned, upper-case line; anything else is skipped."""
-    return [(m.group(1), float(m.group(2))) for m in _WORD.finditer(text)]
+    """(letter, value) pairs of a cleaned line; anything else is skipped."""
+    return [(m.group(1).upper(), float(m.group(2))) for m in _WORD.finditer(text)]
 
 
 def strict_words(text, lineno):
@@ -66,7 +65,7 @@ def strict_words(text, lineno):
     out = []
     pos = 0
     text = text.replace(" ", "").replace("\t", "")
-    for m in _ANY_CASE_WORD.finditer(text):
+    for m in _WORD.finditer(text):
         if m.start() != pos:
             raise GcodeError(lineno, f"cannot read {text[pos:m.start()]!r}")
         out.append((m.group(1).upper(), float(m.group(2))))

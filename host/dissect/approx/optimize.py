@@ -15,6 +15,7 @@ import contextlib
 import math
 import os
 import sys
+from fractions import Fraction
 
 import nlopt
 import numpy as np
@@ -451,15 +452,7 @@ def _cycle_bound(mids, spreads, G):
         on = w > 0
         bound = max(base, (abs(b) + float(w[on] @ spreads[on]) / 2) / (2 * w[on].sum()))
         cap = np.where(on, 2 * bound - spreads / 2, 0.0)
-        # water-filling: |r_c| = min(cap_c, α) with Σ|y_c|·|r_c| = |b|
-        lo, hi = 0.0, float(cap.max()) if on.any() else 0.0
-        for _ in range(60):
-            mid = (lo + hi) / 2
-            if float(w @ np.minimum(cap, mid)) < abs(b):
-                lo = mid
-            else:
-                hi = mid
-        r = np.sign(y) * math.copysign(1.0, b) * np.minimum(cap, hi) * on
+        r = np.sign(y) * math.copysign(1.0, b) * np.minimum(cap, _water_level(cap[on], w[on], abs(b)))
         n[unit[0]] = -k * y[unit[0]]
     elif m - rank == 0:
         bound = base
@@ -470,11 +463,20 @@ def _cycle_bound(mids, spreads, G):
     return float(bound), np.remainder(theta + math.pi, 2 * math.pi) - math.pi
 
 
+def _water_level(cap, w, total):
+    """α with Σ w·min(cap, α) = total (total ≤ Σ w·cap): the residuals as even as the caps allow."""
+    filled, rest = 0.0, float(w.sum())
+    for c, wc in sorted(zip(cap.tolist(), w.tolist())):
+        alpha = (total - filled) / rest
+        if alpha <= c:
+            return alpha
+        filled += wc * c
+        rest -= wc
+    return float(cap.max())
+
+
 def _integer_left_null(G):
     """The primitive integer y with y·G = 0 when G's left null space is one line, else None."""
-    from fractions import Fraction
-    from math import gcd, lcm
-
     m, K = G.shape
     rows = [[Fraction(int(round(v))) for v in G[:, j]] for j in range(K)]  # Gᵀ, one equation per piece
     # reduced row echelon form of Gᵀ over the rationals; the free column gives y
@@ -500,9 +502,9 @@ def _integer_left_null(G):
     y[f] = Fraction(1)
     for i, c in enumerate(piv):
         y[c] = -rows[i][f]
-    den = lcm(*(v.denominator for v in y))
+    den = math.lcm(*(v.denominator for v in y))
     ints = [int(v * den) for v in y]
-    g = gcd(*ints)
+    g = math.gcd(*ints)
     y = np.array([v // g for v in ints], dtype=float)
     return y if np.all(y @ np.rint(G) == 0) else None
 
