@@ -127,11 +127,24 @@ def test_highs_diagnostics_do_not_reach_stdout(capfd):
     assert capfd.readouterr().out == "after\n"
 
 
+def _formula_mip(mids, spreads, G):
+    """Eq. 3 written here from its formula: min t, |mid_c - g_c·θ + 2πn_c| ≤ 2t - spread_c/2 (HiGHS)."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    m, K = G.shape
+    wrap = np.abs(G).sum(1) / 2 + 2
+    A = np.zeros((2 * m, K + m + 1))
+    A[:m, :K], A[:m, K:K + m], A[:m, -1] = -G, 2 * math.pi * np.eye(m), -2.0
+    A[m:, :K], A[m:, K:K + m], A[m:, -1] = G, -2 * math.pi * np.eye(m), -2.0
+    hi = np.concatenate([-mids - spreads / 2, mids - spreads / 2])
+    return milp(np.r_[np.zeros(K + m), 1.0], constraints=LinearConstraint(A, -np.inf, hi),
+                integrality=np.r_[np.zeros(K), np.ones(m), 0],
+                bounds=Bounds(np.r_[np.full(K, -math.pi), -wrap, 0], np.r_[np.full(K, math.pi), wrap, math.pi]))
+
+
 def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
     # the closed form of the eq. 3 MIP (no cycle / one cycle in the rotation rows) against
     # a MIP written here from the formula: min t, |mid_c - g_c·θ + 2πn_c| ≤ 2t - spread_c/2
-    from scipy.optimize import Bounds, LinearConstraint, milp
-
     from host.dissect.approx.optimize import _cycle_bound
 
     rng = np.random.default_rng(3)
@@ -147,18 +160,40 @@ def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
         if closed is None:
             continue
         bound, theta = closed
-        wrap = np.abs(G).sum(1) / 2 + 2
-        nv = K + m + 1
-        A = np.zeros((2 * m, nv))
-        A[:m, :K], A[:m, K:K + m], A[:m, -1] = -G, 2 * math.pi * np.eye(m), -2.0
-        A[m:, :K], A[m:, K:K + m], A[m:, -1] = G, -2 * math.pi * np.eye(m), -2.0
-        hi = np.concatenate([-mids - spreads / 2, mids - spreads / 2])
-        res = milp(np.r_[np.zeros(K + m), 1.0], constraints=LinearConstraint(A, -np.inf, hi),
-                   integrality=np.r_[np.zeros(K), np.ones(m), 0], bounds=Bounds(np.r_[np.full(K, -math.pi), -wrap, 0],
-                                                                             np.r_[np.full(K, math.pi), wrap, math.pi]))
+        res = _formula_mip(mids, spreads, G)
         assert res.status == 0
         assert bound == pytest.approx(res.x[-1], abs=1e-6)
         gap = np.remainder(mids - G @ theta + math.pi, 2 * math.pi) - math.pi
         assert np.max(spreads / 4 + np.abs(gap) / 2) <= bound + 1e-9
         checked += 1
     assert checked > 150
+
+
+def test_eq3_cycle_lower_bound_never_exceeds_the_mip():
+    # with two or more cycles the MIP runs only where _cycles_lower_bound (each cycle alone) is
+    # under the pruning threshold: it must be a true lower bound, and tight enough to prune
+    from host.dissect.approx.optimize import _cycle_bound, _cycles_lower_bound, _integer_left_null_basis
+
+    rng = np.random.default_rng(5)
+    checked = tight = 0
+    for _ in range(400):
+        K = int(rng.integers(2, 6))
+        m = int(rng.integers(3, K + 5))
+        G = rng.integers(-1, 2, size=(m, K)).astype(float)
+        G[~G.any(axis=1), 0] = 1.0
+        Y = _integer_left_null_basis(G)
+        assert all(np.all(y @ G == 0) and np.any(y != 0) for y in Y)
+        assert len(Y) == m - np.linalg.matrix_rank(G)
+        if len(Y) < 2:
+            continue
+        mids = rng.uniform(0, 2 * math.pi, m)
+        spreads = rng.uniform(0, 0.3, m)
+        assert _cycle_bound(mids, spreads, G) is None
+        res = _formula_mip(mids, spreads, G)
+        assert res.status == 0
+        low = _cycles_lower_bound(mids, spreads, G)
+        assert low <= res.x[-1] + 1e-7
+        tight += low >= 0.8 * res.x[-1]
+        checked += 1
+    assert checked > 100
+    assert tight > 0.5 * checked

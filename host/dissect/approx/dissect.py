@@ -129,10 +129,17 @@ def equal_parity(counts, arcs, lengths, shared):
 
 
 def interval_limits(counts, K, lmin=None, lmax=None):
-    """Default min/max interval lengths (segments): about K+2 constraints, intervals ½× to 2.5× the mean."""
+    """Default min/max interval lengths (segments): about K+2 constraints, intervals ½× to 4× the mean.
+
+    Why 4×: naturalistic outlines pair a few long arcs (the bone's shaft, the snake's body) with
+    many short ones.  At 2.5× the longest interval of dog ↔ bone (K = 6) was 15 segments and
+    the best partitions had M = 10–12 constraints; at 4× (24) they have M = 9–11 (apple ↔
+    snake: 12–14 → 8–9), the paper's 8–9, and the M = 9 search reaches complete solutions within
+    100 s where the M = 11 one reached none.  The exact pairs' best partitions are unchanged
+    (K = 2, 3 seeds 0–9, K = 4 seeds 0–5)."""
     avg = sum(counts) / (2.0 * (K + 2))
     lo = lmin or max(2, int(math.floor(avg * 0.5)))
-    hi = lmax or max(lo + 1, int(math.ceil(avg * 2.5)))
+    hi = lmax or max(lo + 1, int(math.ceil(avg * 4.0)))
     return lo, max(lo, min(hi, min(counts) - lo))
 
 
@@ -193,8 +200,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         parts = correspondences if len(shapes) > 2 else [groups_from_pairs(p) for p in correspondences]
         positions = [grid] * len(parts)
     elif len(shapes) == 2:
-        # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces;
-        # fewer than that rarely cover a naturalistic boundary at the search resolution).  Each
+        # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces, as
+        # the best partitions of the shipped naturalistic pairs do with interval_limits').  Each
         # constraint costs 0.3 h on top of its Q̄ (a typical good pair's Q̄ on a naturalistic pair):
         # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search.
         # Interval ends then move off the sample grid (snap_ends) and the partitions are ranked again

@@ -356,7 +356,7 @@ def initial_x(T, angles=None, E=None, directions=None):
     return x
 
 
-def orientation_bound(T, time_limit=5.0):
+def orientation_bound(T, time_limit=5.0, above=None):
     """Eq. 3: min t s.t. |φ_i - ψ_i + 2πn_i| ≤ t — in closed form (_cycle_bound) or as a MIP
     (HiGHS through scipy.optimize.milp).
 
@@ -371,6 +371,9 @@ def orientation_bound(T, time_limit=5.0):
     whenever that is below 45° and is never smaller, so the pruning decisions at
     thresholds ≤ 15° are exactly eq. 3's.  Rows g_c that agree up to sign are one condition
     (the arc covering both sets of δ), which keeps these properties.
+    With two or more cycles in the rows the MIP runs only when _cycles_lower_bound (each
+    cycle on its own) is at most `above` (the pruning threshold); above it that lower bound
+    is returned with no angles (θE None), which is all a pruning test needs.
     Returns (lower bound on the max angular error, piece angles, θE per E row — NaN for
     rows of unplaced constraints — or None)."""
     K = T["n_ang"] - len(T["free_angles"])
@@ -399,6 +402,10 @@ def orientation_bound(T, time_limit=5.0):
     if closed is not None:
         lbv, theta = closed
         return lbv, theta, _theta_E(T, a, u, g, theta)
+    if above is not None:
+        relaxed = _cycles_lower_bound(mids, spreads, G)
+        if relaxed > above:
+            return relaxed, np.zeros(K), None
     nv = K + m + 1  # θ, m_c, t
     it = nv - 1
     # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
@@ -463,6 +470,27 @@ def _cycle_bound(mids, spreads, G):
     return float(bound), np.remainder(theta + math.pi, 2 * math.pi) - math.pi
 
 
+def _cycles_lower_bound(mids, spreads, G):
+    """A lower bound on the eq. 3 optimum for rows G with any number of cycles: the largest
+    single-cycle bound over a basis of the integer left null space and the sums and
+    differences of two basis vectors.  Any integer y with y·G = 0 fixes y·r to y·mid modulo
+    2π, so |y·r| ≥ |b| (b = y·mid wrapped), and |r_c| ≤ 2t - spread_c/2 gives
+    t ≥ (|b| + Σ|y_c|·spread_c/2) / (2Σ|y_c|); dropping the other cycles only enlarges the
+    feasible set.  Why: complete dog ↔ bone solutions have two or more cycles, 75 % of them
+    are pruned, and their MIPs took 52 of 76 s of an expansion (82 ms each)."""
+    base = float(spreads.max()) / 4 if len(spreads) else 0.0
+    Y = _integer_left_null_basis(G)
+    cycles = list(Y) + [a + s * b for i, a in enumerate(Y) for b in Y[i + 1:] for s in (1, -1)]
+    best = base
+    for y in cycles:
+        w = np.abs(y)
+        if not w.any():
+            continue
+        b = abs(math.remainder(float(y @ mids), 2 * math.pi))
+        best = max(best, (b + float(w @ spreads) / 2) / (2 * float(w.sum())))
+    return best
+
+
 def _water_level(cap, w, total):
     """α with Σ w·min(cap, α) = total (total ≤ Σ w·cap): the residuals as even as the caps allow."""
     filled, rest = 0.0, float(w.sum())
@@ -477,9 +505,16 @@ def _water_level(cap, w, total):
 
 def _integer_left_null(G):
     """The primitive integer y with y·G = 0 when G's left null space is one line, else None."""
+    Y = _integer_left_null_basis(G)
+    return Y[0] if len(Y) == 1 else None
+
+
+def _integer_left_null_basis(G):
+    """Primitive integer vectors y (y·G = 0), one per free column of Gᵀ's reduced echelon form:
+    a basis of G's left null space."""
     m, K = G.shape
     rows = [[Fraction(int(round(v))) for v in G[:, j]] for j in range(K)]  # Gᵀ, one equation per piece
-    # reduced row echelon form of Gᵀ over the rationals; the free column gives y
+    # reduced row echelon form of Gᵀ over the rationals; each free column gives one y
     piv, r0 = [], 0
     for c in range(m):
         p = next((i for i in range(r0, K) if rows[i][c] != 0), None)
@@ -494,19 +529,19 @@ def _integer_left_null(G):
                 rows[i] = [a - f * b for a, b in zip(rows[i], rows[r0])]
         piv.append(c)
         r0 += 1
-    free = [c for c in range(m) if c not in piv]
-    if len(free) != 1:
-        return None
-    f = free[0]
-    y = [Fraction(0)] * m
-    y[f] = Fraction(1)
-    for i, c in enumerate(piv):
-        y[c] = -rows[i][f]
-    den = math.lcm(*(v.denominator for v in y))
-    ints = [int(v * den) for v in y]
-    g = math.gcd(*ints)
-    y = np.array([v // g for v in ints], dtype=float)
-    return y if np.all(y @ np.rint(G) == 0) else None
+    out = []
+    for f in (c for c in range(m) if c not in piv):
+        y = [Fraction(0)] * m
+        y[f] = Fraction(1)
+        for i, c in enumerate(piv):
+            y[c] = -rows[i][f]
+        den = math.lcm(*(v.denominator for v in y))
+        ints = [int(v * den) for v in y]
+        g = math.gcd(*ints)
+        y = np.array([v // g for v in ints], dtype=float)
+        assert np.all(y @ np.rint(G) == 0)
+        out.append(y)
+    return out
 
 
 def _term_phase(T):

@@ -113,7 +113,7 @@ def prune_test(problem, node, thr, stats, policy=None):
     With a `policy` that declines the full-geometry test, the eq. 3 bound is returned instead."""
     T = build_terms(problem, node, partial=True)
     stats["mip"] += 1
-    lb, angles, thE = orientation_bound(T)
+    lb, angles, thE = orientation_bound(T, above=thr)
     if lb > thr:
         stats["pruned_mip"] += 1
         return None
@@ -133,17 +133,18 @@ def prune_test(problem, node, thr, stats, policy=None):
     return obj
 
 
-def leaf_bound(problem, node):
-    """(eq. 3 bound, terms, piece angles, edge directions) of a complete solution."""
+def leaf_bound(problem, node, above=None):
+    """(eq. 3 bound, terms, piece angles, edge directions) of a complete solution (see
+    orientation_bound for `above`)."""
     T = build_terms(problem, node, partial=False)
-    lb, angles, thE = orientation_bound(T)
+    lb, angles, thE = orientation_bound(T, above=above)
     return lb, T, angles, thE
 
 
 def screen_leaf(problem, node, thr, stats, ctx):
     """leaf_bound's result for a complete solution worth eq. 1, or None: its eq. 3 bound is above
     thr (with pruning) or a piece cannot be a simple counter-clockwise polygon (implausible_pieces)."""
-    bound = leaf_bound(problem, node)
+    bound = leaf_bound(problem, node, above=thr if ctx["prune"] else None)
     lb, T, angles, thE = bound
     stats["mip"] += 1
     if ctx["prune"] and lb > thr:
@@ -318,7 +319,7 @@ def _expand_star(args):
 
 def _orientation_ok(problem, node, thr, stats):
     stats["mip"] += 1
-    lb, _, _ = orientation_bound(build_terms(problem, node, partial=True))
+    lb, _, _ = orientation_bound(build_terms(problem, node, partial=True), above=thr)
     if lb > thr:
         stats["pruned_mip"] += 1
         return False
