@@ -482,10 +482,8 @@ def _cycles_lower_bound(mids, spreads, G):
     Y = _integer_left_null_basis(G)
     cycles = list(Y) + [a + s * b for i, a in enumerate(Y) for b in Y[i + 1:] for s in (1, -1)]
     best = base
-    for y in cycles:
+    for y in cycles:  # never zero: basis vectors are independent
         w = np.abs(y)
-        if not w.any():
-            continue
         b = abs(math.remainder(float(y @ mids), 2 * math.pi))
         best = max(best, (b + float(w @ spreads) / 2) / (2 * float(w.sum())))
     return best
