@@ -3,7 +3,9 @@
 `exact_triple(0, K)` glues wavy triangles along different edges in each arrangement: an
 exact K-piece dissection of three different shapes whose groups are known, so the search,
 the geometry, the placements and the document of three arrangements are checked against a
-right answer, with the groups given (K = 3) and found by §5.1 for groups (K = 2, the CLI)."""
+right answer, with the groups given (K = 3) and found by §5.1 for groups (K = 2, the CLI).
+Mirroring one of its shapes gives a triple whose pieces are all flipped in that arrangement
+only (`--allow-flip`, one mirror flag per piece and arrangement)."""
 import itertools
 import json
 
@@ -14,9 +16,10 @@ from shapely.ops import unary_union
 
 from host.dissect.approx import model
 from host.dissect.approx.construct import exact_triple, groups_at
+from host.dissect.approx.correspond import edge_vectors, form_candidates
 from host.dissect.approx.dissect import discretise, dissect, equal_parity
 from host.dissect.approx.output import write_outputs
-from host.errors import InputError
+from host.errors import InputError, JobFailed
 
 SEGMENTS = 72
 
@@ -80,7 +83,7 @@ def test_whole_pipeline_finds_the_triple_through_the_cli(triple, run_kerf, tmp_p
     _check_document(doc, shapes)
 
 
-def test_one_shape_and_flips_of_three_are_bad_input(triple, run_kerf, tmp_path):
+def test_one_shape_is_bad_input(triple, run_kerf, tmp_path):
     shapes, _ = triple
     p = tmp_path / "one.json"
     p.write_text(json.dumps({"format": "kerf.shape/1", "name": "one",
@@ -90,8 +93,73 @@ def test_one_shape_and_flips_of_three_are_bad_input(triple, run_kerf, tmp_path):
     assert "at least two shapes" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     with pytest.raises(InputError, match="at least two shapes"):
         dissect(shapes[:1], 2)
-    r = run_kerf("dissect", "approx", p, p, p, "--pieces", "2", "--allow-flip", "-o", tmp_path / "o.json")
-    assert r.returncode == 2 and "--allow-flip" in r.stderr and not (tmp_path / "o.json").exists()
+
+
+def _mirrored_third(shapes, groups):
+    """The triple with shape 2 reflected in x (its outline turned back to counter-clockwise): the
+    same pieces, every one mirrored in arrangement 2.  Members on shape 2 run the other way and
+    are mirrored relative to the root (one more reversal and M_x)."""
+    o = np.asarray(shapes[2]["outline"], float) * [-1.0, 1.0]
+    third = dict(shapes[2], outline=o[::-1])
+    flip = lambda q: np.asarray(q, float) * [-1.0, 1.0]
+    mgroups = [[(a, flip(q), flip(p), not r) if a == 2 else (a, p, q, r) for a, p, q, r in g] for g in groups]
+    return shapes[:2] + [third], mgroups
+
+
+def test_mirrored_triple_flips_pieces_in_one_arrangement_only():
+    shapes, groups = _mirrored_third(*exact_triple(0, K=3))
+    pts, _, _ = discretise(shapes, SEGMENTS)
+    known = groups_at(pts, groups)
+    for g, src in zip(known, groups):
+        for m, (a, *_rest) in zip(g["members"], src):
+            m["mir"] = a == 2
+    with pytest.raises(JobFailed):  # without flips no set of pieces forms the mirror image
+        dissect(shapes, 3, segments=SEGMENTS, correspondences=[known], time_limit=20, seed=0)
+    doc = dissect(shapes, 3, segments=SEGMENTS, correspondences=[known], time_limit=120, seed=0, allow_flip=True)
+    st = doc["stats"]
+    assert all(v >= 0.97 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 1.0
+    assert [[p["mirrored"] for p in a["placements"]] for a in doc["arrangements"]] == [[False] * 3, [False] * 3,
+                                                                                       [True] * 3]
+    assert st["flipped_pieces"] == [0, 1, 2]
+    _check_document(doc, shapes)
+
+
+def test_allow_flip_with_three_shapes_through_the_cli(triple, run_kerf, tmp_path):
+    # groups found by §5.1: the triangles' edges are near-symmetric bumps, which fit their mirror
+    # image and their reversal alike, so the members are marked "either" and the search decides
+    shapes, _ = _mirrored_third(*triple)
+    paths = []
+    for s in shapes:
+        p = tmp_path / f"{s['name']}.json"
+        p.write_text(json.dumps({"format": "kerf.shape/1", "name": s["name"],
+                                 "outline": np.asarray(s["outline"]).tolist(), "holes": []}))
+        paths.append(p)
+    out = tmp_path / "d.json"
+    r = run_kerf("dissect", "approx", *paths, "--pieces", "2", "--segments", str(SEGMENTS), "--time-limit", "120",
+                 "--allow-flip", "-o", out)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert all(v >= 0.97 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert [[p["mirrored"] for p in a["placements"]] for a in doc["arrangements"]] == [[False] * 2, [False] * 2,
+                                                                                       [True] * 2]
+    _check_document(doc, shapes)
+
+
+def test_mirrored_members_are_found_with_allow_flip():
+    # a lopsided step (up 3, over, down 1, over, down 1) on one shape and the mirror image of that
+    # shape as the other: only the mirrored form (reflected, so run the other way) matches the step;
+    # a symmetric step would match its reversal as well
+    E, N, W, S = [1, 0], [0, 1], [-1, 0], [0, -1]
+    steps = [E, N, N, N, E, S, E, S] + [E] * 4 + [S] * 5 + [W] * 7 + [N] * 4
+    a = np.cumsum(np.array([[0, 0]] + steps[:-1], float), axis=0)
+    b = (a * [-1.0, 1.0])[::-1]
+    edges = [edge_vectors(a), edge_vectors(b)]
+    best = {k[1:]: v[0][0] for k, v in form_candidates(edges, 8, 8, 1.0, allow_flip=True)[(0, 0, 8)].items()
+            if k[0] == 1}
+    assert best[(True, True)] < 1e-9
+    assert min(best.get(f, np.inf) for f in [(False, False), (True, False), (False, True)]) > 0.5
+    assert not any(k[2] for k in form_candidates(edges, 8, 8, 1.0)[(0, 0, 8)])
 
 
 def _member(shape, start, L=3, rev=False):
@@ -109,9 +177,11 @@ def test_group_sizes_follow_the_slot_count():
     with pytest.raises(ValueError, match="per shape"):  # 4 members, two β's, but odd counts on shapes 0 and 1
         model.make_problem(edges, [{"members": [_member(0, 0), _member(1, 0), _member(2, 0), _member(2, 6, rev=True)],
                                     "q": 0.0}], 2)
-    with pytest.raises(NotImplementedError, match="allow-flip"):
-        model.make_problem(edges, [{"members": [_member(0, 0), _member(1, 0), _member(2, 0)], "q": 0.0}], 2,
-                           allow_flip=True)
+    pr = model.make_problem(edges, [{"members": [_member(0, 0), _member(1, 0), _member(2, 0)], "q": 0.0}], 2,
+                            allow_flip=True)
+    # a new piece may be mirrored in arrangement 1, 2, both or neither
+    assert sorted(f for k, _, f in model._placements(pr, model.root_node(pr), None)) == [
+        (False, False), (False, True), (True, False), (True, True)]
 
 
 def test_expansion_fills_every_slot_of_a_group():

@@ -11,7 +11,7 @@ import numpy as np
 from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
-from host.dissect.approx.model import theta_index
+from host.dissect.approx.model import mirrored, theta_index
 from host.dissect.approx.optimize import _apply, _unpack, form_rows
 
 
@@ -61,7 +61,7 @@ def place(problem, node, T, x, target_points, h):
     placements = []
     for alpha in range(problem["A"]):
         theta = [0.0 if alpha == 0 else float(ang[theta_index(K, k, alpha)]) for k in range(K)]
-        mir = [alpha >= 1 and node["flips"][k] for k in range(K)]
+        mir = [mirrored(node, k, alpha) for k in range(K)]
 
         def X(k, p):
             q = np.array(p, float)

@@ -63,8 +63,6 @@ def run(args):
         raise InputError(None, "--pieces", f"K must be at least 2, got {args.pieces}")
     if len(args.shapes) < 2:
         raise InputError(None, "SHAPE", "at least two shapes are needed")
-    if args.allow_flip and len(args.shapes) > 2:
-        raise InputError(None, "--allow-flip", "not implemented for more than two shapes")
     if args.workers < 1:
         raise InputError(None, "--workers", "must be at least 1")
     shapes = [read_shape(p) for p in args.shapes]

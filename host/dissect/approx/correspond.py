@@ -342,28 +342,44 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
 
 
 
-def groups_from_pairs(partition):
+FLIP_TIE = 0.05  # units of h: a pair whose other mirror choice fits this close may take either
+
+
+def groups_from_pairs(partition, edges=None):
     """Two-shape partitions ((sa, s, L), (sb, t, L), Q̄, mirror) as model.py's groups: the second
     interval is -Rev(R(θ)·) of the first on the same shape, R(θ)· on the other (one more
-    reversal and a mirror when `mirror`)."""
+    reversal and a mirror when `mirror`).
+
+    With `edges` (per-shape edge vectors of the partition's samples; given with --allow-flip) a
+    pair whose other mirror choice has a Q̄ within FLIP_TIE of its own marks its second member
+    `either`: an interval whose turning is symmetric about its middle (an arc, a bump) matches
+    its mirror image exactly as well as its reversal, so Q̄ cannot say whether a piece flips
+    there (a mirrored exact pair's arcs tied at 0.068 h both ways and the tie-break chose wrong);
+    the tree search then lets the member be reconstructed in either form."""
     out = []
     for ia, ib, q, mirror in partition:
         same = ia[0] == ib[0]
+        either = False
+        if edges is not None:
+            ea, eb = (edges[x][[(st + j) % len(edges[x]) for j in range(L)]] for x, st, L in (ia, ib))
+            either = abs(_pair_q(*_pair_z(ea, eb, same, not mirror)) - _pair_q(*_pair_z(ea, eb, same, mirror))) <= FLIP_TIE
         out.append({"members": [{"shape": ia[0], "start": ia[1], "len": ia[2], "rev": False, "mir": False},
                                 {"shape": ib[0], "start": ib[1], "len": ib[2], "rev": same != bool(mirror),
-                                 "mir": bool(mirror)}],
+                                 "mir": bool(mirror), "either": either}],
                     "q": float(q)})
     return out
 
 
-def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
+def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2, allow_flip=False):
     """Candidate members for groups of three or more shapes: for every interval X = (shape, start, L)
-    and every (shape', rev), the best intervals Y with min_θ ||X - N(R(θ)Y)|| (N = -Rev when rev)
-    normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
+    and every (shape', rev, mir), the best intervals Y with min_θ ||X - N(R(θ) M_x^mir Y)|| (N = -Rev
+    when rev; mir only with `allow_flip`: a member external to a piece mirrored relative to the
+    root's) normalised as in candidate_pairs at most `cutoff`, best first, near-duplicates (the same
     interval slid by ≤ `suppress` segments) dropped.  Unlike two shapes, a member on another
     shape can be reversed (it is external to a dissection interval adjacent to the root's) and
-    one on the same shape need not be (two adjacencies away from the root's).
-    Returns {(sa, s, L): {(sb, rev): [(Q̄, t), …]}}."""
+    one on the same shape need not be (two adjacencies away from the root's).  The flags are their
+    own inverse (M_x R(θ) = R(-θ) M_x), so Y = N(R(θ') M_x^mir X) with the same flags.
+    Returns {(sa, s, L): {(sb, rev, mir): [(Q̄, t), …]}}."""
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
     n = [len(e) for e in edges]
     out = {}
@@ -371,8 +387,8 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
         sq = [_window_sum(np.abs(zz) ** 2, L) for zz in z]
         for sa in range(len(z)):
             for sb in range(len(z)):
-                for rev in (False, True):
-                    C = _cross_sums(z[sa], z[sb], L, reverse=rev)
+                for rev, mir in itertools.product((False, True), (False, True) if allow_flip else (False,)):
+                    C = _cross_sums(z[sa], -np.conj(z[sb]) if mir else z[sb], L, reverse=rev)
                     Q = np.sqrt(np.maximum(sq[sa][:, None] + sq[sb][None, :] - 2 * np.abs(C), 0))
                     rel = Q / (h * np.sqrt(2 * L))
                     for s_ in range(n[sa]):
@@ -387,7 +403,7 @@ def form_candidates(edges, lmin, lmax, h, cutoff=0.6, per_form=4, suppress=2):
                                 continue
                             picked.append((float(Q[s_, t]), t))
                         if picked:
-                            out.setdefault((sa, s_, L), {})[(sb, rev)] = picked
+                            out.setdefault((sa, s_, L), {})[(sb, rev, mir)] = picked
     return out
 
 
@@ -413,7 +429,9 @@ def group_templates(A, max_beta=3):
 def group_options(cands, root, templates):
     """Groups with root interval `root` = (sa, s, L), cheapest first, as (cost, members): each
     template with the root in each of its members on shape sa, the others' reversal relative
-    to the root's, each filled from the root's best candidates of that (shape, reversal)."""
+    to the root's, each filled from the root's best candidates of that (shape, reversal) — and,
+    where form_candidates offers mirrored ones, of (shape, the other reversal, mirrored): a flip
+    reverses a piece's boundary.  Members are (shape, start, L, rev, mir, either)."""
     sa, s, L = root
     cand = cands.get(root, {})
     out, seen = [], set()
@@ -422,10 +440,19 @@ def group_options(cands, root, templates):
         for root_rev in roles:
             rest = list(tpl)
             rest.remove((sa, root_rev))
-            rel = [(a, r != root_rev) for a, r in rest]
-            for combo in itertools.product(*[cand.get(k, []) for k in rel]):
-                ms = [(sa, s, L, False)] + [(a, t, L, r) for (a, r), (_, t) in zip(rel, combo)]
-                key = frozenset(m for m in ms)
+            per_member = []
+            for a, r in rest:
+                r = r != root_rev
+                plain = cand.get((a, r, False), [])
+                mirrored = dict((t, q) for q, t in cand.get((a, not r, True), []))
+                # a member that fits about as well either way (groups_from_pairs' FLIP_TIE) may take either form
+                opts = [(q, (a, t, L, r, False, t in mirrored and abs(mirrored[t] - q) <= FLIP_TIE)) for q, t in plain]
+                tied = {m[1] for _, m in opts if m[5]}
+                opts += [(q, (a, t, L, not r, True, False)) for t, q in mirrored.items() if t not in tied]
+                per_member.append(opts)
+            for combo in itertools.product(*per_member):
+                ms = [(sa, s, L, False, False, False)] + [m for _, m in combo]
+                key = frozenset(m[:4] for m in ms)
                 if len(key) < len(ms) or key in seen:
                     continue
                 seen.add(key)
@@ -435,19 +462,20 @@ def group_options(cands, root, templates):
 
 
 def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, node_limit=20000,
-                          group_cost=0.05, max_options=12, pool=400):
+                          group_cost=0.05, max_options=12, pool=400, allow_flip=False):
     """Partitions of all boundaries of three or more shapes into corresponding groups minimising
     Σ cost, a group's cost being Σ Q̄ of each member against its root (eq. 2 for groups).
 
     A branch and bound like best_partitions': extend the most constrained gap (next_start), try
     the intervals there as roots of their cheapest `max_options` groups (of the best `pool`)
     whose members are all free.  `group_cost` (units of h, per member but the root) breaks the
-    ties of straight boundaries towards fewer groups.  Returns up to `keep`
+    ties of straight boundaries towards fewer groups, and as much per mirrored member
+    (`allow_flip`) towards no flips.  Returns up to `keep`
     partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
     "mir"}], "q": cost}."""
     A = len(edges)
     n = [len(e) for e in edges]
-    cands = form_candidates(edges, lmin, lmax, h, cutoff)
+    cands = form_candidates(edges, lmin, lmax, h, cutoff, allow_flip=allow_flip)
     templates = group_templates(A)
     covered = [0] * A  # bit masks of covered segments per shape
     best, chosen = [], []
@@ -503,12 +531,16 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
             for q, ms in group_options(cands, (a, s, L), templates)[:pool]:
                 masks = [0] * A
                 ok = True
-                for x, t, L_, _ in ms:
+                for x, t, L_, *_ in ms:
                     m = mask(x, t, L_)
                     ok = ok and not masks[x] & m
                     masks[x] |= m
                 if ok:
-                    opts.append((q + group_cost * h * (len(ms) - 1), ms, masks))
+                    # a mirrored member costs as much as one more member: smooth intervals with a
+                    # symmetric turning (arcs, bumps) match their mirror image and their reversal
+                    # alike, and a flip nobody needs makes a piece one-sided for nothing
+                    flips = sum(1 for m in ms if m[4])
+                    opts.append((q + group_cost * h * (len(ms) - 1 + flips), ms, masks))
             cache[(a, s, L)] = opts
         return cache[(a, s, L)]
 
@@ -557,11 +589,12 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
         rec(0.0, o % n[0])
     seen, res = set(), []
     for c, _, part in sorted(((-c, i, p) for c, i, p in best), key=lambda r: (r[0], r[1])):
-        key = frozenset(frozenset(m[:3] for m in ms) for _, ms in part)
+        key = frozenset(frozenset(ms) for _, ms in part)
         if key in seen:
             continue
         seen.add(key)
-        res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": False} for x, t, L, r in ms],
+        res.append([{"members": [{"shape": x, "start": t, "len": L, "rev": r, "mir": mi, "either": ei}
+                                 for x, t, L, r, mi, ei in ms],
                      "q": q} for q, ms in part])
     return res
 

@@ -196,9 +196,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     lo, hi = interval_limits(counts, K, lmin, lmax)
     outlines = [s["outline"] for s in scaled]
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
+    pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     if correspondences is not None:
-        parts = correspondences if len(shapes) > 2 else [groups_from_pairs(p) for p in correspondences]
-        positions = [grid] * len(parts)
+        parts = correspondences if len(shapes) > 2 else None
+        pair_parts = None if len(shapes) > 2 else correspondences
+        positions = [grid] * len(correspondences)
     elif len(shapes) == 2:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces, as
         # the best partitions of the shipped naturalistic pairs do with interval_limits').  Each
@@ -209,15 +211,19 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                                 node_limit=20000, pair_cost=0.3)
         snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
         order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
-        parts = [groups_from_pairs(snapped[i][1]) for i in order]
+        pair_parts = [snapped[i][1] for i in order]
         positions = [snapped[i][0] for i in order]
     else:
-        parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions)
+        parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions,
+                                      allow_flip=allow_flip)
         positions = [grid] * len(parts)
+    points = [[points_at(o, u) for o, u in zip(outlines, pos)] for pos in positions]
+    if pair_parts is not None:
+        parts = [groups_from_pairs(pp, [edge_vectors(p) / h for p in pts] if allow_flip else None)
+                 for pp, pts in zip(pair_parts, points)]
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
-    points = [[points_at(o, u) for o, u in zip(outlines, pos)] for pos in positions]
     ctx = {"prune": prune, "h": h, "outlines": outlines, "keep": 4,
            "node_limit": node_limit, "leaf_limit": 2000, "frontier_limit": 20000}
     found, all_stats = [], []
@@ -283,7 +289,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                   "connection_constraints": problem["M"], "boundary_intervals": len(node["betas"]),
                   "segments": counts, "refine_factor": r, "correspondence_set": pi,
                   "min_width_ok": min_width_ok(pieces, min_width), "min_width_mm": min_width,
-                  "flipped_pieces": [k for k, f in enumerate(node["flips"]) if f],
+                  "flipped_pieces": [k for k, f in enumerate(node["flips"]) if any(f)],
                   "search": all_stats},
     }
     return doc

@@ -3,7 +3,8 @@
 Plain data:
 - a *problem* dict: shapes' edge vectors, input intervals, constraints (corresponding groups);
 - a *node* dict: pieces (cyclic tuples of dissection boundary-interval ids, in the piece's own
-  counter-clockwise order = arrangement 0's), `flips` per piece (mirrored in arrangement 1),
+  counter-clockwise order = arrangement 0's), `flips` per piece (a tuple: mirrored in arrangement
+  α ≥ 1 relative to arrangement 0, one flag per α; `mirrored`),
   `betas` (constraint, piece) per dissection boundary interval, `conn[b][α]` its connection in
   arrangement α (("e", input interval) external, or ("a", b') adjacent), `form[b][α]` its
   geometry function in arrangement α, and `depth` (constraints placed).
@@ -13,8 +14,9 @@ where N is -Rev when rev is set, θ are the pieces' rotation angles and E_c is t
 edge-vector sequence; it records the chain of rotations and reversals that the paper writes
 R(±θ_k1 … ±θ_kW, E_i) or -Rev(R(…, E_i)).  Pieces are drawn in arrangement 0's frame; piece k
 turns by θ[(α-1)·K + k] into arrangement α ≥ 1 (two shapes: θ_k is the paper's rotation from
-arrangement 1 to 2).  A flipped piece (`--allow-flip`, two shapes only) maps its arrangement-0
-edges to arrangement 1 as -Rev(R(θ_k) M_x e): mirroring reverses its boundary's direction.
+arrangement 1 to 2).  A piece flipped in arrangement α (`--allow-flip`) maps its arrangement-0
+edges there as -Rev(R(θ_αk) M_x e): mirroring reverses its boundary's direction.  With three or
+more shapes a piece has one flag per arrangement α ≥ 1, so it may be mirrored in some and not others.
 
 More than two shapes (beyond the paper).  A connection constraint is a *group* of
 corresponding input intervals (one member is its root, whose edges are E_c; every other
@@ -28,6 +30,8 @@ A tree has (A-2)·#β = #members - 2, and counting the slots of one arrangement 
 with three a group of one interval per shape (one β), or four intervals two on each of
 two shapes (two β), and so on; `group_beta_count` checks this.
 """
+import itertools
+
 import numpy as np
 
 from host.dissect.approx.topology import boundary_labels, genus_zero_darts
@@ -86,7 +90,9 @@ def group_beta_count(n_members, A):
 
 def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, max_chain=4):
     """edges: list of A (n_a, 2) arrays; groups: correspond.py groups
-    {"members": [{"shape", "start", "len", "rev", "mir"}, …], "q": Q̄} (the first member is the root).
+    {"members": [{"shape", "start", "len", "rev", "mir"}, …], "q": Q̄} (the first member is the root;
+    a member marked "either" may also be reconstructed with both flags toggled, i.e. mirrored the
+    other way: correspond.groups_from_pairs).
 
     S = interval_limit_factor × M is the paper's boundary-interval limit.  `max_chain` caps
     the intervals of one connection constraint (the paper's Fig. 8 shows four): without it
@@ -94,9 +100,6 @@ def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, ma
     zig-zag pieces; None lifts the cap to S.  With three or more shapes a group's size fixes
     its number of intervals (group_beta_count) and the cap does not apply."""
     A = len(edges)
-    if allow_flip and A > 2:
-        raise NotImplementedError("--allow-flip with more than two shapes is not implemented "
-                                  "(a flip would need one mirror flag per piece and arrangement)")
     intervals, constraints = [], []
     for c, g in enumerate(groups):
         members = g["members"]
@@ -109,8 +112,12 @@ def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, ma
         ids = []
         for m in members:
             ids.append(len(intervals))
+            forms = {(bool(m["rev"]), bool(m["mir"]))}
+            if m.get("either"):
+                forms.add((not m["rev"], not m["mir"]))
             intervals.append({"shape": m["shape"], "start": m["start"], "len": m["len"], "constraint": c,
-                              "rev": bool(m["rev"]), "mir": bool(m["mir"])})
+                              "rev": bool(m["rev"]), "mir": bool(m["mir"]), "either": bool(m.get("either")),
+                              "forms": frozenset(forms)})
         constraints.append({"members": ids, "I": ids[0], "len": members[0]["len"], "q": float(g["q"]),
                             "n_beta": n_beta})
     outer = []
@@ -138,6 +145,11 @@ def constraint_order(intervals, constraints, outer):
     return order
 
 
+def mirrored(node, k, alpha):
+    """Whether piece k is mirrored in arrangement alpha (relative to arrangement 0)."""
+    return alpha >= 1 and node["flips"][k][alpha - 1]
+
+
 def root_node(problem):
     return {"pieces": (), "flips": (), "betas": (), "conn": (), "form": (), "depth": 0}
 
@@ -150,9 +162,8 @@ def _arrangement_darts(problem, node, alpha, complete, maps=False):
     step = 1 if complete else 2  # an open gap dart after every interval of a partial piece
     nxt, face_of = [], []
     dart_of_beta = [0] * len(node["betas"])
-    flips = node["flips"]
     for k, plist in enumerate(node["pieces"]):
-        order = plist[::-1] if alpha >= 1 and flips[k] else plist
+        order = plist[::-1] if mirrored(node, k, alpha) else plist
         first = len(nxt)
         for i, b in enumerate(order):
             dart_of_beta[b] = first + step * i
@@ -198,7 +209,8 @@ def complete_ok(problem, node):
 
 def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):
     """A copy of node with a new interval of constraint c inserted into piece k after position gap;
-    its form is form_known in arrangement known_arr, and follows in the others through piece k."""
+    its form is form_known in arrangement known_arr, and follows in the others through piece k
+    (flip_new: a new piece's flags per arrangement α ≥ 1)."""
     pieces = list(node["pieces"])
     flips = list(node["flips"])
     b = len(node["betas"])
@@ -210,8 +222,9 @@ def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):
         p.insert(gap + 1, b)
         pieces[k] = tuple(p)
     K = problem["K"]
-    f0 = to_frame(form_known, k, flips[k], known_arr, K)
-    forms = tuple(form_known if a == known_arr else from_frame(f0, k, flips[k], a, K) for a in range(problem["A"]))
+    fl = (False,) + tuple(flips[k])  # per arrangement, arrangement 0 the pieces' own frame
+    f0 = to_frame(form_known, k, fl[known_arr], known_arr, K)
+    forms = tuple(form_known if a == known_arr else from_frame(f0, k, fl[a], a, K) for a in range(problem["A"]))
     new = dict(node)
     new["pieces"] = tuple(pieces)
     new["flips"] = tuple(flips)
@@ -230,17 +243,18 @@ def _set_conn(node, b, alpha, value):
 
 
 def _placements(problem, node, forbid_piece):
-    """(piece, gap, flip) choices for a new interval: every gap of every piece, and one new piece."""
+    """(piece, gap, flips) choices for a new interval: every gap of every piece (flips None), and a
+    new piece, with every combination of mirror flags per arrangement α ≥ 1 when flips are allowed."""
     out = []
     for k, p in enumerate(node["pieces"]):
         if k == forbid_piece:
             continue
         for g in range(len(p)):
-            out.append((k, g, False))
+            out.append((k, g, None))
     if len(node["pieces"]) < problem["K"]:
-        out.append((len(node["pieces"]), 0, False))
-        if problem["allow_flip"]:
-            out.append((len(node["pieces"]), 0, True))
+        n = problem["A"] - 1
+        for flips in itertools.product((False, True), repeat=n) if problem["allow_flip"] else [(False,) * n]:
+            out.append((len(node["pieces"]), 0, flips))
     return out
 
 
@@ -258,7 +272,7 @@ class _Gluing:
         self.cyc, comp = boundary_labels(nxt, face_of, glue, n_faces)
         self.comp = comp[face_of]
         self.pieces = node["pieces"]
-        self.reversed = [alpha >= 1 and f for f in node["flips"]]
+        self.reversed = [mirrored(node, k, alpha) for k in range(len(node["pieces"]))]
 
     def ok(self, x, y):
         return self.cyc[x] == self.cyc[y] or self.comp[x] != self.comp[y]
@@ -313,7 +327,7 @@ def children(problem, node):
         db = glu.beta[b]
         for m in todo:
             iv = ivs[m]
-            if iv["shape"] == alpha and (iv["rev"], iv["mir"]) == f[:2] and glu.ok(db, glu.interval[m]):
+            if iv["shape"] == alpha and f[:2] in iv["forms"] and glu.ok(db, glu.interval[m]):
                 grow(close(cur, b, alpha, ("e", m)), rest, [x for x in todo if x != m], n_beta)
         if n_beta >= cap:
             return

@@ -86,6 +86,8 @@ def build_terms(problem, node, edges=None, scale=1, partial=True, weights=None):
             coef = [0] * n_ang
             if iv_id == cons[c]["I"]:
                 form = (False, False, ())
+            elif iv["either"]:
+                continue  # its form is open until placed: no term (a relaxation, still a lower bound)
             else:  # N_m(R(θ̂) M^mir E): the member's flags (two shapes: -Rev on the same shape)
                 form = (iv["rev"], iv["mir"], ())
                 coef[ang_of_free[iv_id]] = 1
