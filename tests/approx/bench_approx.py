@@ -18,7 +18,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from host.dissect.approx.construct import exact_pair  # noqa: E402
+from host.dissect.approx.construct import exact_pair, mirror_shape  # noqa: E402
 from host.dissect.approx.dissect import dissect  # noqa: E402
 from host.dissect.approx.shapes import read_shape  # noqa: E402
 from host.errors import JobFailed  # noqa: E402
@@ -76,6 +76,9 @@ def main():
         sa, sb, _ = exact_pair(K, seed)
         rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline", [sa, sb], K,
                         time_limit=a.pipeline_time, workers=a.workers))
+    sa, sb, _ = exact_pair(2, 0)
+    rows.append(run("constructed exact pair K=2 seed=0, second shape mirrored, --allow-flip", [sa, mirror_shape(sb)], 2,
+                    time_limit=a.pipeline_time, workers=a.workers, allow_flip=True))
     if not a.quick:
         ex = REPO / "examples" / "shapes"
         for x, y, K in (("dog_head", "bone", 6), ("apple", "snake", 6)):

@@ -15,7 +15,7 @@ from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
 from host.dissect.approx import model
-from host.dissect.approx.construct import exact_triple, groups_at
+from host.dissect.approx.construct import exact_triple, groups_at, mirror_shape
 from host.dissect.approx.correspond import edge_vectors, form_candidates
 from host.dissect.approx.dissect import discretise, dissect, equal_parity
 from host.dissect.approx.output import write_outputs
@@ -99,11 +99,9 @@ def _mirrored_third(shapes, groups):
     """The triple with shape 2 reflected in x (its outline turned back to counter-clockwise): the
     same pieces, every one mirrored in arrangement 2.  Members on shape 2 run the other way and
     are mirrored relative to the root (one more reversal and M_x)."""
-    o = np.asarray(shapes[2]["outline"], float) * [-1.0, 1.0]
-    third = dict(shapes[2], outline=o[::-1])
     flip = lambda q: np.asarray(q, float) * [-1.0, 1.0]
     mgroups = [[(a, flip(q), flip(p), not r) if a == 2 else (a, p, q, r) for a, p, q, r in g] for g in groups]
-    return shapes[:2] + [third], mgroups
+    return shapes[:2] + [mirror_shape(shapes[2])], mgroups
 
 
 def test_mirrored_triple_flips_pieces_in_one_arrangement_only():

@@ -4,9 +4,7 @@
 the two unions exists exactly.  The correspondence search has to find the boundary intervals
 and their pairing on its own (corners on sample points, equal segment counts for equal arcs),
 then the tree search and eq. 1 have to reproduce both arrangements."""
-import numpy as np
-
-from host.dissect.approx.construct import exact_pair
+from host.dissect.approx.construct import exact_pair, mirror_shape
 from host.dissect.approx.dissect import dissect
 
 
@@ -25,8 +23,7 @@ def test_allow_flip_solves_a_mirrored_exact_pair():
     # wavy edges are near-symmetric bumps, whose mirror image and reversal fit alike (Q̄ ties), so
     # the search has to decide the flips
     a, b, _ = exact_pair(2, seed=0)
-    b = dict(b, outline=(np.asarray(b["outline"], float) * [-1.0, 1.0])[::-1])
-    doc = dissect([a, b], 2, time_limit=120, seed=0, workers=1, allow_flip=True)
+    doc = dissect([a, mirror_shape(b)], 2, time_limit=120, seed=0, workers=1, allow_flip=True)
     st = doc["stats"]
     assert all(v >= 0.97 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 1.0

@@ -176,6 +176,12 @@ def exact_triple(seed=0, K=2, size=60.0, amp=0.1, n_sub=16):
     raise RuntimeError("could not construct a non-overlapping exact triple")
 
 
+def mirror_shape(shape):
+    """The shape reflected in x, its outline turned back to counter-clockwise: the same pieces form it
+    only when every one is turned over (the cases for --allow-flip)."""
+    return dict(shape, outline=(np.asarray(shape["outline"], float) * [-1.0, 1.0])[::-1])
+
+
 def groups_at(points, groups):
     """exact_triple's groups as model.py groups on resampled outlines `points` (per shape): each
     member from the sample nearest its start point to the sample nearest its end point."""
