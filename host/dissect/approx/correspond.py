@@ -362,7 +362,8 @@ def groups_from_pairs(partition, edges=None):
         either = False
         if edges is not None:
             ea, eb = (edges[x][[(st + j) % len(edges[x]) for j in range(L)]] for x, st, L in (ia, ib))
-            either = abs(_pair_q(*_pair_z(ea, eb, same, not mirror)) - _pair_q(*_pair_z(ea, eb, same, mirror))) <= FLIP_TIE
+            q_own, q_other = (_pair_q(*_pair_z(ea, eb, same, m)) for m in (mirror, not mirror))
+            either = abs(q_other - q_own) <= FLIP_TIE
         out.append({"members": [{"shape": ia[0], "start": ia[1], "len": ia[2], "rev": False, "mir": False},
                                 {"shape": ib[0], "start": ib[1], "len": ib[2], "rev": same != bool(mirror),
                                  "mir": bool(mirror), "either": either}],
@@ -444,11 +445,11 @@ def group_options(cands, root, templates):
             for a, r in rest:
                 r = r != root_rev
                 plain = cand.get((a, r, False), [])
-                mirrored = dict((t, q) for q, t in cand.get((a, not r, True), []))
+                q_mirror = {t: q for q, t in cand.get((a, not r, True), [])}
                 # a member that fits about as well either way (groups_from_pairs' FLIP_TIE) may take either form
-                opts = [(q, (a, t, L, r, False, t in mirrored and abs(mirrored[t] - q) <= FLIP_TIE)) for q, t in plain]
+                opts = [(q, (a, t, L, r, False, t in q_mirror and abs(q_mirror[t] - q) <= FLIP_TIE)) for q, t in plain]
                 tied = {m[1] for _, m in opts if m[5]}
-                opts += [(q, (a, t, L, not r, True, False)) for t, q in mirrored.items() if t not in tied]
+                opts += [(q, (a, t, L, not r, True, False)) for t, q in q_mirror.items() if t not in tied]
                 per_member.append(opts)
             for combo in itertools.product(*per_member):
                 ms = [(sa, s, L, False, False, False)] + [m for _, m in combo]
@@ -472,7 +473,7 @@ def best_group_partitions(edges, lmin, lmax, h, max_groups, keep=4, cutoff=0.6, 
     ties of straight boundaries towards fewer groups, and as much per mirrored member
     (`allow_flip`) towards no flips.  Returns up to `keep`
     partitions, best first, each a list of groups {"members": [{"shape", "start", "len", "rev",
-    "mir"}], "q": cost}."""
+    "mir", "either"}], "q": cost}."""
     A = len(edges)
     n = [len(e) for e in edges]
     cands = form_candidates(edges, lmin, lmax, h, cutoff, allow_flip=allow_flip)

@@ -150,6 +150,11 @@ def mirrored(node, k, alpha):
     return alpha >= 1 and node["flips"][k][alpha - 1]
 
 
+def _mirror_flags(node, alpha):
+    """`mirrored` for every piece (the half-edge checks' hot path)."""
+    return [f[alpha - 1] for f in node["flips"]] if alpha >= 1 else [False] * len(node["flips"])
+
+
 def root_node(problem):
     return {"pieces": (), "flips": (), "betas": (), "conn": (), "form": (), "depth": 0}
 
@@ -162,8 +167,9 @@ def _arrangement_darts(problem, node, alpha, complete, maps=False):
     step = 1 if complete else 2  # an open gap dart after every interval of a partial piece
     nxt, face_of = [], []
     dart_of_beta = [0] * len(node["betas"])
+    rev = _mirror_flags(node, alpha)
     for k, plist in enumerate(node["pieces"]):
-        order = plist[::-1] if mirrored(node, k, alpha) else plist
+        order = plist[::-1] if rev[k] else plist
         first = len(nxt)
         for i, b in enumerate(order):
             dart_of_beta[b] = first + step * i
@@ -272,7 +278,7 @@ class _Gluing:
         self.cyc, comp = boundary_labels(nxt, face_of, glue, n_faces)
         self.comp = comp[face_of]
         self.pieces = node["pieces"]
-        self.reversed = [mirrored(node, k, alpha) for k in range(len(node["pieces"]))]
+        self.reversed = _mirror_flags(node, alpha)
 
     def ok(self, x, y):
         return self.cyc[x] == self.cyc[y] or self.comp[x] != self.comp[y]
