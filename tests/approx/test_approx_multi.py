@@ -45,6 +45,16 @@ def _check_document(doc, shapes):
         assert union.intersection(tgt).area / union.union(tgt).area >= 0.97
 
 
+def _shape_files(shapes, folder):
+    paths = []
+    for s in shapes:
+        p = folder / f"{s['name']}.json"
+        p.write_text(json.dumps({"format": "kerf.shape/1", "name": s["name"],
+                                 "outline": np.asarray(s["outline"]).tolist(), "holes": []}))
+        paths.append(p)
+    return paths
+
+
 @pytest.fixture(scope="module")
 def triple():
     return exact_triple(0)
@@ -68,12 +78,7 @@ def test_exact_three_piece_triple_with_known_groups(tmp_path):
 
 def test_whole_pipeline_finds_the_triple_through_the_cli(triple, run_kerf, tmp_path):
     shapes, _ = triple
-    paths = []
-    for s in shapes:
-        p = tmp_path / f"{s['name']}.json"
-        p.write_text(json.dumps({"format": "kerf.shape/1", "name": s["name"],
-                                 "outline": np.asarray(s["outline"]).tolist(), "holes": []}))
-        paths.append(p)
+    paths = _shape_files(shapes, tmp_path)
     out = tmp_path / "d.json"
     r = run_kerf("dissect", "approx", *paths, "--pieces", "2", "--segments", str(SEGMENTS), "--time-limit", "120",
                  "-o", out)
@@ -127,12 +132,7 @@ def test_allow_flip_with_three_shapes_through_the_cli(triple, run_kerf, tmp_path
     # groups found by §5.1: the triangles' edges are near-symmetric bumps, which fit their mirror
     # image and their reversal alike, so the members are marked "either" and the search decides
     shapes, _ = _mirrored_third(*triple)
-    paths = []
-    for s in shapes:
-        p = tmp_path / f"{s['name']}.json"
-        p.write_text(json.dumps({"format": "kerf.shape/1", "name": s["name"],
-                                 "outline": np.asarray(s["outline"]).tolist(), "holes": []}))
-        paths.append(p)
+    paths = _shape_files(shapes, tmp_path)
     out = tmp_path / "d.json"
     r = run_kerf("dissect", "approx", *paths, "--pieces", "2", "--segments", str(SEGMENTS), "--time-limit", "120",
                  "--allow-flip", "-o", out)
