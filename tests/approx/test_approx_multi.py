@@ -16,7 +16,7 @@ from shapely.ops import unary_union
 
 from host.dissect.approx import model
 from host.dissect.approx.construct import exact_triple, groups_at, mirror_shape
-from host.dissect.approx.correspond import edge_vectors, form_candidates
+from host.dissect.approx.correspond import edge_vectors, form_candidates, groups_from_pairs
 from host.dissect.approx.dissect import discretise, dissect, equal_parity
 from host.dissect.approx.output import write_outputs
 from host.errors import InputError, JobFailed
@@ -218,3 +218,21 @@ def test_segment_counts_get_one_parity():
     assert len({t % 2 for t in totals}) == 1
     assert list(arcs[1]) == [10, 12, 18]
     assert equal_parity([22, 26], [None, None], [None, None], [None, None]) == ([22, 26], [None, None])
+
+
+def test_pairs_mark_a_flip_tie_either():
+    # two shapes: a straight interval fits its mirror image and its reversal alike (either); the
+    # lopsided step fits only its mirror image (not either)
+    E, N, W, S = [1, 0], [0, 1], [-1, 0], [0, -1]
+    steps = [E, N, N, N, E, S, E, S] + [E] * 4 + [S] * 5 + [W] * 7 + [N] * 4
+    a = np.cumsum(np.array([[0, 0]] + steps[:-1], float), axis=0)
+    b = (a * [-1.0, 1.0])[::-1]
+    edges = [edge_vectors(a), edge_vectors(b)]
+    t = form_candidates(edges, 8, 8, 1.0, allow_flip=True)[(0, 0, 8)][(1, True, True)][0][1]
+    step_pair = ((0, 0, 8), (1, t, 8), 0.0, True)
+    straight = ((0, 17, 5), (1, 3, 5), 0.0, False)  # five west edges on each shape
+    groups = groups_from_pairs([step_pair, straight], edges)
+    assert [g["members"][1]["either"] for g in groups] == [False, True]
+    assert not any(g["members"][1]["either"] for g in groups_from_pairs([step_pair, straight]))
+    forms = model.make_problem(edges, groups, 2, allow_flip=True)["intervals"][3]["forms"]
+    assert forms == {(False, False), (True, True)}
