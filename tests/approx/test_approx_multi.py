@@ -144,15 +144,21 @@ def test_allow_flip_with_three_shapes_through_the_cli(triple, run_kerf, tmp_path
     _check_document(doc, shapes)
 
 
-def test_mirrored_members_are_found_with_allow_flip():
-    # a lopsided step (up 3, over, down 1, over, down 1) on one shape and the mirror image of that
-    # shape as the other: only the mirrored form (reflected, so run the other way) matches the step;
-    # a symmetric step would match its reversal as well
+def _step_and_mirror():
+    """Edge vectors of a unit-step polygon whose edges 0–7 are a lopsided step (up 3, over, down 1,
+    over, down 1), and of its mirror image (reflected in x, run counter-clockwise again)."""
     E, N, W, S = [1, 0], [0, 1], [-1, 0], [0, -1]
     steps = [E, N, N, N, E, S, E, S] + [E] * 4 + [S] * 5 + [W] * 7 + [N] * 4
     a = np.cumsum(np.array([[0, 0]] + steps[:-1], float), axis=0)
     b = (a * [-1.0, 1.0])[::-1]
-    edges = [edge_vectors(a), edge_vectors(b)]
+    return [edge_vectors(a), edge_vectors(b)]
+
+
+def test_mirrored_members_are_found_with_allow_flip():
+    # a lopsided step (up 3, over, down 1, over, down 1) on one shape and the mirror image of that
+    # shape as the other: only the mirrored form (reflected, so run the other way) matches the step;
+    # a symmetric step would match its reversal as well
+    edges = _step_and_mirror()
     best = {k[1:]: v[0][0] for k, v in form_candidates(edges, 8, 8, 1.0, allow_flip=True)[(0, 0, 8)].items()
             if k[0] == 1}
     assert best[(True, True)] < 1e-9
@@ -223,11 +229,7 @@ def test_segment_counts_get_one_parity():
 def test_pairs_mark_a_flip_tie_either():
     # two shapes: a straight interval fits its mirror image and its reversal alike (either); the
     # lopsided step fits only its mirror image (not either)
-    E, N, W, S = [1, 0], [0, 1], [-1, 0], [0, -1]
-    steps = [E, N, N, N, E, S, E, S] + [E] * 4 + [S] * 5 + [W] * 7 + [N] * 4
-    a = np.cumsum(np.array([[0, 0]] + steps[:-1], float), axis=0)
-    b = (a * [-1.0, 1.0])[::-1]
-    edges = [edge_vectors(a), edge_vectors(b)]
+    edges = _step_and_mirror()
     t = form_candidates(edges, 8, 8, 1.0, allow_flip=True)[(0, 0, 8)][(1, True, True)][0][1]
     step_pair = ((0, 0, 8), (1, t, 8), 0.0, True)
     straight = ((0, 17, 5), (1, 3, 5), 0.0, False)  # five west edges on each shape
