@@ -198,8 +198,10 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     if correspondences is not None:
-        parts = correspondences if len(shapes) > 2 else None
-        pair_parts = None if len(shapes) > 2 else correspondences
+        if len(shapes) > 2:
+            parts = correspondences
+        else:
+            pair_parts = correspondences
         positions = [grid] * len(correspondences)
     elif len(shapes) == 2:
         # at most 2K+2 connection constraints (the paper's results use M = 8–9 for 5–6 pieces, as
