@@ -169,6 +169,39 @@ def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
     assert checked > 150
 
 
+def test_eq3_lattice_bound_matches_a_mip_and_its_angles_attain_it():
+    # two or more cycles: the closed form per lattice point (zonotope facets) against the MIP
+    # written here from the formula, and the angles recovered for its wraps attain the bound
+    from host.dissect.approx.optimize import _angles_for_wraps, _integer_left_null_basis, _lattice_bound
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(400):
+        K = int(rng.integers(2, 6))
+        m = int(rng.integers(3, K + 5))
+        G = rng.integers(-1, 2, size=(m, K)).astype(float)
+        G[~G.any(axis=1), 0] = 1.0
+        if rng.random() < 0.3:
+            G[rng.integers(m)] *= 2  # a chain through one piece twice: wrap lattice not all of Z^q
+        if len(_integer_left_null_basis(G)) < 2:
+            continue
+        mids = rng.uniform(0, 2 * math.pi, m)
+        spreads = rng.uniform(0, 0.3, m)
+        got = _lattice_bound(mids, spreads, G)
+        if got is None:
+            continue
+        bound, n = got
+        assert np.all(n == np.round(n))
+        res = _formula_mip(mids, spreads, G)
+        assert res.status == 0
+        assert bound == pytest.approx(res.x[-1], abs=1e-6)
+        theta = _angles_for_wraps(mids, spreads, G, n, bound)
+        gap = np.remainder(mids - G @ theta + math.pi, 2 * math.pi) - math.pi
+        assert np.max(spreads / 4 + np.abs(gap) / 2) <= bound + 1e-6
+        checked += 1
+    assert checked > 100  # cases with one to three cycles and a small lattice box
+
+
 def test_eq3_cycle_lower_bound_never_exceeds_the_mip():
     # with two or more cycles the MIP runs only where _cycles_lower_bound (each cycle alone) is
     # under the pruning threshold: it must be a true lower bound, and tight enough to prune

@@ -15,11 +15,10 @@ import contextlib
 import math
 import os
 import sys
-from fractions import Fraction
 
 import nlopt
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, milp
+from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 
 LAMBDA = 0.01
 
@@ -373,9 +372,11 @@ def orientation_bound(T, time_limit=5.0, above=None):
     whenever that is below 45° and is never smaller, so the pruning decisions at
     thresholds ≤ 15° are exactly eq. 3's.  Rows g_c that agree up to sign are one condition
     (the arc covering both sets of δ), which keeps these properties.
-    With two or more cycles in the rows the MIP runs only when _cycles_lower_bound (each
-    cycle on its own) is at most `above` (the pruning threshold); above it that lower bound
-    is returned with no angles (θE None), which is all a pruning test needs.
+    With two or more cycles in the rows, _cycles_lower_bound (each cycle on its own) is
+    tried first against `above` (the pruning threshold), then the exact optimum over the
+    wrap lattice (_lattice_bound, angles by _angles_for_wraps); above the threshold a bound
+    is returned with no angles (θE None), which is all a pruning test needs.  The MIP runs
+    only when the lattice box is too large.
     Returns (lower bound on the max angular error, piece angles, θE per E row — NaN for
     rows of unplaced constraints — or None)."""
     K = T["n_ang"] - len(T["free_angles"])
@@ -408,6 +409,14 @@ def orientation_bound(T, time_limit=5.0, above=None):
         relaxed = _cycles_lower_bound(mids, spreads, G)
         if relaxed > above:
             return relaxed, np.zeros(K), None
+    lattice = _lattice_bound(mids, spreads, G)
+    if lattice is not None:
+        lbv, n = lattice
+        if above is not None and lbv > above:
+            return lbv, np.zeros(K), None
+        theta = _angles_for_wraps(mids, spreads, G, n, lbv)
+        if theta is not None:
+            return lbv, theta, _theta_E(T, a, u, g, theta)
     nv = K + m + 1  # θ, m_c, t
     it = nv - 1
     # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
@@ -491,6 +500,177 @@ def _cycles_lower_bound(mids, spreads, G):
     return best
 
 
+# more cycles than this go to the MIP: the zonotope's facets (pairs of its generators in 3D) and
+# the lattice box grow fast with the dimension
+MAX_LATTICE_CYCLES = 3
+# per rotation-row matrix G: its cycle basis, wrap lattice and zonotope facets (rows recur across siblings)
+_LATTICE_CACHE = {}
+
+
+def _lattice_bound(mids, spreads, G, max_points=4096):
+    """The eq. 3 optimum for rows G with one to MAX_LATTICE_CYCLES cycles, without the MIP: (bound,
+    wrap integers n of the rows), or None with more cycles or more than max_points lattice points to try.
+
+    With Y the integer left null space (q cycles), the reachable residuals are those with
+    Y·r ∈ b + 2π·L, b = Y·mid and L = Y·Z^m (a lattice, basis H from _wrap_lattice); for a
+    bound t each |r_c| ≤ w_c = 2t - spread_c/2, so Y·r ranges over the zonotope Σ_c y_c·[-w_c, w_c]
+    (y_c the columns of Y).  A point lies in it iff |u·p| ≤ Σ_c w_c·|u·y_c| for every facet
+    normal u, which solves for the least t of each lattice point in closed form; the box of
+    lattice points that can beat the one nearest -b holds the optimum.  Why: complete K = 4
+    exact-pair solutions have two cycles, and the MIP was 54 % of an expansion's time (26 ms a call)."""
+    key = (G.shape, G.tobytes())
+    got = _LATTICE_CACHE.get(key)
+    if got is None:
+        Y = np.array(_integer_left_null_basis(G))
+        if not 1 <= len(Y) <= MAX_LATTICE_CYCLES:
+            return None
+        H, V = _wrap_lattice(Y)
+        U = _facet_normals(Y)
+        W = np.abs(U @ Y)  # |u·y_c|
+        if len(_LATTICE_CACHE) > 50_000:
+            _LATTICE_CACHE.clear()
+        got = _LATTICE_CACHE[key] = (Y, H, V, U, W, 2 * W.sum(1))
+    Y, H, V, U, W, den = got
+    off = W @ spreads / 2
+    base = float(spreads.max()) / 4
+    bm = Y @ mids
+
+    def least_t(P):
+        return np.maximum(base, ((np.abs(P @ U.T) + off) / den).max(1))
+
+    k0 = np.round(np.linalg.solve(H, -bm / (2 * math.pi)))
+    t_ub = float(least_t((bm + 2 * math.pi * (H @ k0))[None])[0])
+    reach = np.abs(Y) @ np.maximum(0.0, 2 * t_ub - spreads / 2)
+    ks = _lattice_box(H, (-reach - bm) / (2 * math.pi), (reach - bm) / (2 * math.pi), max_points)
+    if ks is None:
+        return None
+    ks = np.vstack([ks, k0[None]]) if len(ks) else k0[None]
+    t = least_t(bm + 2 * math.pi * (ks @ H.T))
+    i = int(np.argmin(t))
+    return float(t[i]), V @ ks[i]
+
+
+def _wrap_lattice(Y):
+    """(H, V): a lower-triangular basis H of the lattice Y·Z^m (columns) and integer V with Y·V = H."""
+    q, m = Y.shape
+    A = [[int(round(v)) for v in row] for row in Y]
+    Vm = [[int(i == j) for j in range(m)] for i in range(m)]
+
+    def colop(dst, src, f):  # column dst -= f * column src
+        for row in A:
+            row[dst] -= f * row[src]
+        for row in Vm:
+            row[dst] -= f * row[src]
+
+    def swap(i, j):
+        for row in A:
+            row[i], row[j] = row[j], row[i]
+        for row in Vm:
+            row[i], row[j] = row[j], row[i]
+
+    for i in range(q):
+        for j in range(i + 1, m):
+            while A[i][j] != 0:
+                if A[i][i] == 0 or abs(A[i][j]) < abs(A[i][i]):
+                    swap(i, j)
+                    continue
+                colop(j, i, A[i][j] // A[i][i])
+        if A[i][i] < 0:
+            colop(i, i, 2)  # negate: column i -= 2 × column i
+    H = np.array([row[:q] for row in A], dtype=float)
+    V = np.array([row[:q] for row in Vm], dtype=float)
+    return H, V
+
+
+def _facet_normals(Y):
+    """Unit normals of the facets of the zonotope spanned by Y's columns (q ≤ 3 rows; one per pair ±u)."""
+    q, m = Y.shape
+    if q == 1:
+        return np.ones((1, 1))
+    C = Y.T[np.any(Y != 0, axis=0)]
+    if q == 2:
+        N = np.column_stack([-C[:, 1], C[:, 0]])
+    else:
+        i, j = np.triu_indices(len(C), 1)
+        N = np.cross(C[i], C[j])
+    N = N[np.linalg.norm(N, axis=1) > 1e-9]
+    N = N / np.linalg.norm(N, axis=1)[:, None]
+    lead = N[np.arange(len(N)), np.argmax(np.abs(N) > 1e-9, axis=1)]
+    return np.unique(np.round(N * np.sign(lead)[:, None], 12), axis=0)
+
+
+def _lattice_box(H, lo, hi, limit):
+    """Integer k with lo ≤ H·k ≤ hi (H lower triangular, positive diagonal), or None past `limit`."""
+    q = len(H)
+    out = []
+
+    def rec(i, k, partial):
+        if i == q:
+            out.append(list(k))
+            return len(out) <= limit
+        a = math.ceil((lo[i] - partial[i]) / H[i, i] - 1e-9)
+        b = math.floor((hi[i] - partial[i]) / H[i, i] + 1e-9)
+        for v in range(a, b + 1):
+            if not rec(i + 1, k + [v], partial + H[:, i] * v):
+                return False
+        return True
+
+    if not rec(0, [], np.zeros(q)):
+        return None
+    return np.array(out, dtype=float).reshape(len(out), q)
+
+
+def _angles_for_wraps(mids, spreads, G, n, bound):
+    """Piece angles θ with max_c spread_c/4 + |mid_c - g_c·θ + 2πn_c|/2 at `bound` (the least for
+    wraps n): residuals in the box |r_c| ≤ 2·bound - spread_c/2 with Y·r fixed (_box_residuals), else an LP."""
+    rhs = mids + 2 * math.pi * n
+    Y = np.array(_integer_left_null_basis(G))
+    r = _box_residuals(Y, Y @ rhs, np.maximum(0.0, 2 * (bound + 1e-9) - spreads / 2))
+    if r is not None:
+        theta = np.linalg.lstsq(G, rhs - r, rcond=None)[0]
+        if np.max(spreads / 4 + np.abs(rhs - G @ theta) / 2) <= bound + 1e-7:
+            return np.remainder(theta + math.pi, 2 * math.pi) - math.pi
+    return _angles_lp(mids, spreads, G, n)
+
+
+def _box_residuals(Y, b, w):
+    """Some r with Y·r = b and |r| ≤ w, or None: least w-weighted norm, components past their
+    bound clamped to it and the rest solved again (a few steps; None when that does not settle)."""
+    m = Y.shape[1]
+    free = w > 0
+    r = np.zeros(m)
+    for _ in range(m + 1):
+        Yf, D = Y[:, free], w[free] ** 2
+        try:
+            lam = np.linalg.solve((Yf * D) @ Yf.T, b - Y[:, ~free] @ r[~free])
+        except np.linalg.LinAlgError:
+            return None
+        rf = D * (Yf.T @ lam)
+        over = np.abs(rf) > w[free] * (1 + 1e-12)
+        if not over.any():
+            r[free] = rf
+            return r
+        idx = np.flatnonzero(free)[over]
+        r[idx] = np.sign(rf[over]) * w[idx]
+        free[idx] = False
+        if not free.any():
+            return r if np.allclose(Y @ r, b, atol=1e-9) else None
+    return None
+
+
+def _angles_lp(mids, spreads, G, n):
+    """Piece angles θ minimising max_c spread_c/4 + |mid_c - g_c·θ + 2πn_c|/2 for fixed wraps n (an LP)."""
+    m, K = G.shape
+    # variables θ, t: ±(mid_c + 2πn_c - g_c·θ) ≤ 2t - spread_c/2
+    rhs = mids + 2 * math.pi * n
+    A = np.vstack([np.hstack([-G, -2 * np.ones((m, 1))]), np.hstack([G, -2 * np.ones((m, 1))])])
+    hi = np.concatenate([-rhs - spreads / 2, rhs - spreads / 2])
+    res = linprog(np.r_[np.zeros(K), 1.0], A_ub=A, b_ub=hi, bounds=[(None, None)] * K + [(0, None)], method="highs")
+    if res.status != 0:
+        return None
+    return np.remainder(res.x[:K] + math.pi, 2 * math.pi) - math.pi
+
+
 def _water_level(cap, w, total):
     """α with Σ w·min(cap, α) = total (total ≤ Σ w·cap): the residuals as even as the caps allow."""
     filled, rest = 0.0, float(w.sum())
@@ -511,32 +691,48 @@ def _integer_left_null(G):
 
 def _integer_left_null_basis(G):
     """Primitive integer vectors y (y·G = 0), one per free column of Gᵀ's reduced echelon form:
-    a basis of G's left null space."""
+    a basis of G's left null space (cached: sibling nodes share their rows)."""
+    key = (G.shape, G.tobytes())
+    got = _NULL_CACHE.get(key)
+    if got is None:
+        if len(_NULL_CACHE) > 50_000:
+            _NULL_CACHE.clear()
+        got = _NULL_CACHE[key] = _left_null_rref(G)
+    return got
+
+
+_NULL_CACHE = {}
+
+
+def _left_null_rref(G):
+    """The basis from Gᵀ's reduced row echelon form (unique), by fraction-free integer elimination."""
     m, K = G.shape
-    rows = [[Fraction(int(round(v))) for v in G[:, j]] for j in range(K)]  # Gᵀ, one equation per piece
-    # reduced row echelon form of Gᵀ over the rationals; each free column gives one y
+    rows = [[int(round(v)) for v in G[:, j]] for j in range(K)]  # Gᵀ, one equation per piece
     piv, r0 = [], 0
     for c in range(m):
         p = next((i for i in range(r0, K) if rows[i][c] != 0), None)
         if p is None:
             continue
         rows[r0], rows[p] = rows[p], rows[r0]
-        pv = rows[r0][c]
-        rows[r0] = [v / pv for v in rows[r0]]
+        top = rows[r0]
+        pv = top[c]
         for i in range(K):
-            if i != r0 and rows[i][c] != 0:
-                f = rows[i][c]
-                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r0])]
+            f = rows[i][c]
+            if i != r0 and f != 0:
+                row = [a * pv - f * b for a, b in zip(rows[i], top)]
+                g = math.gcd(*row)
+                rows[i] = [v // g for v in row] if g > 1 else row
         piv.append(c)
         r0 += 1
+        if r0 == K:
+            break
     out = []
     for f in (c for c in range(m) if c not in piv):
-        y = [Fraction(0)] * m
-        y[f] = Fraction(1)
+        L = math.lcm(*(abs(rows[i][c]) for i, c in enumerate(piv) if rows[i][f] != 0)) if piv else 1
+        ints = [0] * m
+        ints[f] = L
         for i, c in enumerate(piv):
-            y[c] = -rows[i][f]
-        den = math.lcm(*(v.denominator for v in y))
-        ints = [int(v * den) for v in y]
+            ints[c] = -rows[i][f] * (L // rows[i][c])
         g = math.gcd(*ints)
         y = np.array([v // g for v in ints], dtype=float)
         assert np.all(y @ np.rint(G) == 0)

@@ -53,10 +53,20 @@ DRAIN_SHARE = 0.15  # of a worker's time, kept for solving queued leaves after t
 # went on for 60 s.
 _EXACT_AT = None
 NEVER = 1 << 62
+BOUND_CLASS = math.radians(0.1)
 
 
 def threshold(tau_min):
     return min(DEG15, 1.5 * tau_min)
+
+
+def bound_class(b):
+    return math.floor(b / BOUND_CLASS) if math.isfinite(b) else NEVER
+
+
+def simplicity(node):
+    """Sort key: fewer dissection boundary intervals, then fewer on the largest piece."""
+    return len(node["betas"]), max(len(p) for p in node["pieces"])
 
 
 def l_max_bound(problem):
@@ -299,7 +309,7 @@ def expand(problem, nodes, ctx):
         # children whose largest piece has the fewest intervals first: long chains of intervals on one
         # piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s: 1 512 complete
         # solutions screened, 13 under 15°, instead of 335 and 2; exact pairs unchanged)
-        for ch in sorted(model.children(problem, n), key=lambda c: max(len(p) for p in c["pieces"])):
+        for ch in sorted(model.children(problem, n), key=simplicity):
             dfs(ch)
 
     for n in nodes:
@@ -384,11 +394,11 @@ def tree_search(problem, ctx, workers=1, seed=0):
             for w, (bs, st) in enumerate(bounds):
                 _add_stats(stats, st)
                 kept.extend((b, tie[w + workers * i], front[w + workers * i]) for i, b in enumerate(bs) if b is not None)
-            # best bound first (ties in seeded random order): good solutions early make τ_min prune more;
-            # untested nodes (bound inf) last
-            front = [n for _, _, n in sorted(kept, key=lambda k: (k[0], k[1]))]
+            # best bound first: good solutions early make τ_min prune more; untested nodes (bound inf)
+            # last; within a bound class the simplest connectivity first (simplicity), then the seeded tie
+            front = [n for _, _, n in sorted(kept, key=lambda k: (bound_class(k[0]), simplicity(k[2]), k[1]))]
         else:
-            front = [front[i] for i in tie]
+            front = [front[i] for i in sorted(range(len(front)), key=lambda i: (simplicity(front[i]), tie[i]))]
         stats["frontier_kept"] = len(front)
         results = _parallel(pool, _expand_star, [(problem, front[w::workers], ctx) for w in range(workers)])
     finally:
