@@ -62,6 +62,7 @@ def main():
     ap.add_argument("--natural-time", type=float, default=300)
     ap.add_argument("--pipeline-time", type=float, default=120)
     ap.add_argument("--speedup-time", type=float, default=300)
+    ap.add_argument("--k4-time", type=float, default=300)
     a = ap.parse_args()
     rows, ratios = [], []
     ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,
@@ -76,6 +77,10 @@ def main():
         sa, sb, _ = exact_pair(K, seed)
         rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline", [sa, sb], K,
                         time_limit=a.pipeline_time, workers=a.workers))
+    if not a.quick:
+        sa, sb, _ = exact_pair(4, 0)
+        rows.append(run("constructed exact pair K=4 seed=0, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
+                        workers=a.workers))
     sa, sb, _ = exact_pair(2, 0)
     rows.append(run("constructed exact pair K=2 seed=0, second shape mirrored, --allow-flip", [sa, mirror_shape(sb)], 2,
                     time_limit=a.pipeline_time, workers=a.workers, allow_flip=True))

@@ -142,6 +142,20 @@ def _formula_mip(mids, spreads, G):
                 bounds=Bounds(np.r_[np.full(K, -math.pi), -wrap, 0], np.r_[np.full(K, math.pi), wrap, math.pi]))
 
 
+def _random_rows(rng, m_lo, m_extra):
+    """Rotation rows G (entries -1, 0, 1; none all zero) over 2–5 piece angles, m_lo to K + m_extra - 1 rows."""
+    K = int(rng.integers(2, 6))
+    G = rng.integers(-1, 2, size=(int(rng.integers(m_lo, K + m_extra)), K)).astype(float)
+    G[~G.any(axis=1), 0] = 1.0
+    return G
+
+
+def _eq3_error(mids, spreads, G, theta):
+    """The eq. 3 objective attained by piece angles theta."""
+    gap = np.remainder(mids - G @ theta + math.pi, 2 * math.pi) - math.pi
+    return np.max(spreads / 4 + np.abs(gap) / 2)
+
+
 def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
     # the closed form of the eq. 3 MIP (no cycle / one cycle in the rotation rows) against
     # a MIP written here from the formula: min t, |mid_c - g_c·θ + 2πn_c| ≤ 2t - spread_c/2
@@ -150,12 +164,9 @@ def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
     rng = np.random.default_rng(3)
     checked = 0
     for _ in range(300):
-        K = int(rng.integers(2, 6))
-        m = int(rng.integers(1, K + 2))
-        G = rng.integers(-1, 2, size=(m, K)).astype(float)
-        G[~G.any(axis=1), 0] = 1.0
-        mids = rng.uniform(0, 2 * math.pi, m)
-        spreads = rng.uniform(0, 0.3, m)
+        G = _random_rows(rng, 1, 2)
+        m = len(G)
+        mids, spreads = rng.uniform(0, 2 * math.pi, m), rng.uniform(0, 0.3, m)
         closed = _cycle_bound(mids, spreads, G)
         if closed is None:
             continue
@@ -163,8 +174,7 @@ def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
         res = _formula_mip(mids, spreads, G)
         assert res.status == 0
         assert bound == pytest.approx(res.x[-1], abs=1e-6)
-        gap = np.remainder(mids - G @ theta + math.pi, 2 * math.pi) - math.pi
-        assert np.max(spreads / 4 + np.abs(gap) / 2) <= bound + 1e-9
+        assert _eq3_error(mids, spreads, G, theta) <= bound + 1e-9
         checked += 1
     assert checked > 150
 
@@ -177,16 +187,13 @@ def test_eq3_lattice_bound_matches_a_mip_and_its_angles_attain_it():
     rng = np.random.default_rng(11)
     checked = 0
     for _ in range(400):
-        K = int(rng.integers(2, 6))
-        m = int(rng.integers(3, K + 5))
-        G = rng.integers(-1, 2, size=(m, K)).astype(float)
-        G[~G.any(axis=1), 0] = 1.0
+        G = _random_rows(rng, 3, 5)
+        m = len(G)
         if rng.random() < 0.3:
             G[rng.integers(m)] *= 2  # a chain through one piece twice: wrap lattice not all of Z^q
         if len(_integer_left_null_basis(G)) < 2:
             continue
-        mids = rng.uniform(0, 2 * math.pi, m)
-        spreads = rng.uniform(0, 0.3, m)
+        mids, spreads = rng.uniform(0, 2 * math.pi, m), rng.uniform(0, 0.3, m)
         got = _lattice_bound(mids, spreads, G)
         if got is None:
             continue
@@ -196,8 +203,7 @@ def test_eq3_lattice_bound_matches_a_mip_and_its_angles_attain_it():
         assert res.status == 0
         assert bound == pytest.approx(res.x[-1], abs=1e-6)
         theta = _angles_for_wraps(mids, spreads, G, n, bound)
-        gap = np.remainder(mids - G @ theta + math.pi, 2 * math.pi) - math.pi
-        assert np.max(spreads / 4 + np.abs(gap) / 2) <= bound + 1e-6
+        assert _eq3_error(mids, spreads, G, theta) <= bound + 1e-6
         checked += 1
     assert checked > 100  # cases with one to three cycles and a small lattice box
 
@@ -210,17 +216,14 @@ def test_eq3_cycle_lower_bound_never_exceeds_the_mip():
     rng = np.random.default_rng(5)
     checked = tight = 0
     for _ in range(400):
-        K = int(rng.integers(2, 6))
-        m = int(rng.integers(3, K + 5))
-        G = rng.integers(-1, 2, size=(m, K)).astype(float)
-        G[~G.any(axis=1), 0] = 1.0
+        G = _random_rows(rng, 3, 5)
+        m = len(G)
         Y = _integer_left_null_basis(G)
         assert all(np.all(y @ G == 0) and np.any(y != 0) for y in Y)
         assert len(Y) == m - np.linalg.matrix_rank(G)
         if len(Y) < 2:
             continue
-        mids = rng.uniform(0, 2 * math.pi, m)
-        spreads = rng.uniform(0, 0.3, m)
+        mids, spreads = rng.uniform(0, 2 * math.pi, m), rng.uniform(0, 0.3, m)
         assert _cycle_bound(mids, spreads, G) is None
         res = _formula_mip(mids, spreads, G)
         assert res.status == 0
