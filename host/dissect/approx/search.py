@@ -53,6 +53,8 @@ DRAIN_SHARE = 0.15  # of a worker's time, kept for solving queued leaves after t
 # went on for 60 s.
 _EXACT_AT = None
 NEVER = 1 << 62
+# frontier bounds closer than this are one class (solver noise: exact_pair(4, 0)'s M/2 bounds are all
+# 0.0164° ± 1e-6), ordered by simplicity inside it
 BOUND_CLASS = math.radians(0.1)
 
 
@@ -65,7 +67,11 @@ def bound_class(b):
 
 
 def simplicity(node):
-    """Sort key: fewer dissection boundary intervals, then fewer on the largest piece."""
+    """Sort key: fewer dissection boundary intervals, then fewer on the largest piece.
+
+    Why: where the bounds cannot tell nodes apart the simplest connectivity is the likeliest
+    start of a dissection; on exact_pair(4, 0–3) the true depth-M/2 node moved from a random
+    place among 10 707 tied frontier nodes to within the first 92 of 11 865."""
     return len(node["betas"]), max(len(p) for p in node["pieces"])
 
 
@@ -306,9 +312,9 @@ def expand(problem, nodes, ctx):
             # only grows with depth, and it costs ~10 ms where a node's children cost ~70 ms
             if not _orientation_ok(problem, n, threshold(tau[0]), stats):
                 return
-        # children whose largest piece has the fewest intervals first: long chains of intervals on one
-        # piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s: 1 512 complete
-        # solutions screened, 13 under 15°, instead of 335 and 2; exact pairs unchanged)
+        # simplest children first (fewest new intervals, then fewest on the largest piece): long chains
+        # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
+        # 1 512 complete solutions screened, 13 under 15°, instead of 335 and 2)
         for ch in sorted(model.children(problem, n), key=simplicity):
             dfs(ch)
 
