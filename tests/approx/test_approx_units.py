@@ -156,6 +156,14 @@ def _eq3_error(mids, spreads, G, theta):
     return np.max(spreads / 4 + np.abs(gap) / 2)
 
 
+def _assert_mip_optimum(mids, spreads, G, bound, theta, attain_tol):
+    """bound is the formula MIP's optimum and theta attains it (within attain_tol)."""
+    res = _formula_mip(mids, spreads, G)
+    assert res.status == 0
+    assert bound == pytest.approx(res.x[-1], abs=1e-6)
+    assert _eq3_error(mids, spreads, G, theta) <= bound + attain_tol
+
+
 def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
     # the closed form of the eq. 3 MIP (no cycle / one cycle in the rotation rows) against
     # a MIP written here from the formula: min t, |mid_c - g_c·θ + 2πn_c| ≤ 2t - spread_c/2
@@ -171,10 +179,7 @@ def test_eq3_closed_form_matches_a_mip_and_its_angles_attain_it():
         if closed is None:
             continue
         bound, theta = closed
-        res = _formula_mip(mids, spreads, G)
-        assert res.status == 0
-        assert bound == pytest.approx(res.x[-1], abs=1e-6)
-        assert _eq3_error(mids, spreads, G, theta) <= bound + 1e-9
+        _assert_mip_optimum(mids, spreads, G, bound, theta, 1e-9)
         checked += 1
     assert checked > 150
 
@@ -199,11 +204,7 @@ def test_eq3_lattice_bound_matches_a_mip_and_its_angles_attain_it():
             continue
         bound, n = got
         assert np.all(n == np.round(n))
-        res = _formula_mip(mids, spreads, G)
-        assert res.status == 0
-        assert bound == pytest.approx(res.x[-1], abs=1e-6)
-        theta = _angles_for_wraps(mids, spreads, G, n, bound)
-        assert _eq3_error(mids, spreads, G, theta) <= bound + 1e-6
+        _assert_mip_optimum(mids, spreads, G, bound, _angles_for_wraps(mids, spreads, G, n, bound), 1e-6)
         checked += 1
     assert checked > 100  # cases with one to three cycles and a small lattice box
 

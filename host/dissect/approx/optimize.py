@@ -478,7 +478,7 @@ def _cycle_bound(mids, spreads, G):
         return None
     # G·θ = mid - r + 2πn is consistent by construction: least squares solves it exactly
     theta = np.linalg.lstsq(G, mids - r + 2 * math.pi * n, rcond=None)[0] if m else np.zeros(K)
-    return float(bound), np.remainder(theta + math.pi, 2 * math.pi) - math.pi
+    return float(bound), _to_pi(theta)
 
 
 def _cycles_lower_bound(mids, spreads, G):
@@ -576,7 +576,8 @@ def _wrap_lattice(Y):
                     continue
                 colop(j, i, A[i][j] // A[i][i])
         if A[i][i] < 0:
-            colop(i, i, 2)  # negate: column i -= 2 × column i
+            for row in A + Vm:
+                row[i] = -row[i]
     H = np.array([row[:q] for row in A], dtype=float)
     V = np.array([row[:q] for row in Vm], dtype=float)
     return H, V
@@ -629,7 +630,7 @@ def _angles_for_wraps(mids, spreads, G, n, bound):
     if r is not None:
         theta = np.linalg.lstsq(G, rhs - r, rcond=None)[0]
         if np.max(spreads / 4 + np.abs(rhs - G @ theta) / 2) <= bound + 1e-7:
-            return np.remainder(theta + math.pi, 2 * math.pi) - math.pi
+            return _to_pi(theta)
     return _angles_lp(mids, spreads, G, n)
 
 
@@ -668,7 +669,12 @@ def _angles_lp(mids, spreads, G, n):
     res = linprog(np.r_[np.zeros(K), 1.0], A_ub=A, b_ub=hi, bounds=[(None, None)] * K + [(0, None)], method="highs")
     if res.status != 0:
         return None
-    return np.remainder(res.x[:K] + math.pi, 2 * math.pi) - math.pi
+    return _to_pi(res.x[:K])
+
+
+def _to_pi(x):
+    """Angles wrapped to [-π, π)."""
+    return np.remainder(x + math.pi, 2 * math.pi) - math.pi
 
 
 def _water_level(cap, w, total):
@@ -800,9 +806,9 @@ def _theta_E(T, a, u, g, theta):
     sig, phase = _term_phase(T)
     K = len(theta)
     p = sig[a] * (phase[a] - T["C"][a, :K] @ theta)
-    gap = np.remainder(u - g @ theta + math.pi, 2 * math.pi) - math.pi
+    gap = _to_pi(u - g @ theta)
     out = np.full(T["nE"], np.nan)
-    out[T["row"][a]] = np.remainder(-p + gap / 2 + math.pi, 2 * math.pi) - math.pi
+    out[T["row"][a]] = _to_pi(-p + gap / 2)
     return out
 
 
@@ -833,7 +839,7 @@ def implausible_pieces(T, theta, thE, margin):
         p = psi[sel]
         if not np.all(np.isfinite(p)):
             continue
-        turn = np.remainder(np.diff(np.r_[p, p[:1]]) + math.pi, 2 * math.pi) - math.pi
+        turn = _to_pi(np.diff(np.r_[p, p[:1]]))
         winds_once = round(turn.sum() / (2 * math.pi)) == 1 or np.any(np.abs(turn) >= math.pi - margin)
         v = length[T["crow"][sel]][:, None] * np.column_stack([np.cos(p), np.sin(p)])
         q = np.vstack([[0.0, 0.0], np.cumsum(v, axis=0)])
