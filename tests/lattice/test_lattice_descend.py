@@ -50,3 +50,19 @@ def test_lattice_descend_joins_while_exact_and_refines_otherwise():
     found = descend(mixed, params, [three], three, run_level, float("inf"), {})
     assert found is three                                     # nothing better: the exact 3-piece one
     assert calls == [(2, False, 2)]                           # one refining level, no cluster inserted
+
+
+def test_lattice_descend_stops_at_the_lower_bound():
+    calls = []
+
+    def run_level(k, parents, insert, seed_key):
+        calls.append(k)
+        return []
+
+    bars = make_problem("square", [element_graph("square", BAR), element_graph("square", BAR)])
+    four = exact(bars, [0, 0, 1, 2, 3], [0, 0, 1, 2, 3])
+    stats = {}
+    found = descend(bars, Params(), [four], four, run_level, float("inf"), stats, floor=3)
+    assert found.pieces == 3 and stats["joined"] == 1 and calls == []
+    # at the floor already: nothing is tried
+    assert descend(bars, Params(), [found], found, run_level, float("inf"), {}, floor=3) is found and calls == []

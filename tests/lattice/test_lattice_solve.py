@@ -55,7 +55,10 @@ def test_lattice_squares_3_4_5_needs_four_pieces(run_kerf, tmp_path):
     r, out = solve(run_kerf, tmp_path, figs, "--seed", "3")
     assert r.returncode == 0, r.stderr
     assert check_dissection(out, figs) == []
-    assert json.loads(out.read_text())["pieces"] <= 4
+    doc = json.loads(out.read_text())
+    # 4 is also the lower bound (the 5-square's corners are 4 apart, more than the 4-square holds)
+    assert doc["pieces"] == doc["stats"]["lower_bound"] == 4
+    assert "the fewest possible" in r.stdout
 
 
 def test_lattice_small_cubic_case(run_kerf, tmp_path):

@@ -37,7 +37,8 @@ def dissect(args):
     if lattice == "cubic" and best.interlocked:
         print(f"kerf: warning: {out}: the only exact dissections found are interlocked "
               "(no piece slides out along an axis at some step)", file=sys.stderr)
-    print(f"{out}: {stats['pieces']} pieces, {stats['seconds']} s")
+    fewest = " (the fewest possible: see stats.lower_bound)" if stats["pieces"] == stats.get("lower_bound") else ""
+    print(f"{out}: {stats['pieces']} pieces{fewest}, {stats['seconds']} s")
     return 0
 
 

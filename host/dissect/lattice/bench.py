@@ -1,9 +1,9 @@
 """`make bench-lattice`: every case of the reference cases.csv through `kerf dissect lattice`.
 
-Reports pieces found against the reference count, wall seconds, and evaluations of D per
-second (a separate timing of the compiled distance kernel on random clusterings with the
-case's reference piece count, in process CPU time so that other load on the machine
-matters less).  `--warm-up` only compiles the kernels into numba's cache (a build step).
+Reports pieces found against the reference count and the lower bound (bounds.py), wall
+seconds, and evaluations of D per second (a separate timing of the compiled distance kernel
+on random clusterings with the case's reference piece count, in process CPU time so that
+other load on the machine matters less).  `--warm-up` only compiles the kernels into numba's cache (a build step).
 """
 import argparse
 import csv
@@ -76,22 +76,25 @@ def run_case(row, workers, seed, time_limit):
     pieces = doc["pieces"] if doc else None
     exact = bool(doc and doc["stats"].get("exact"))
     k = ref or (pieces if pieces else 4)
+    bound = doc["stats"].get("lower_bound") if doc else None
     return {"case": row["case"], "lattice": row["lattice"], "reference": ref, "pieces": pieces, "exact": exact,
-            "met": exact and (ref is None or pieces <= ref), "seconds": round(wall, 1), "cpu_seconds": round(cpu, 1),
+            "lower_bound": bound, "met": exact and (ref is None or pieces <= ref),
+            "minimal": exact and pieces == bound, "seconds": round(wall, 1), "cpu_seconds": round(cpu, 1),
             "interlocked": doc["stats"].get("interlocked") if doc else None,
             "d_per_s": d_rate(files, k), "exit": r.returncode, "stderr": r.stderr.strip()[-200:]}
 
 
 def table(results, workers):
-    lines = [f"| case | lattice | reference pieces | pieces found | exact | met | seconds ({workers} workers) "
+    lines = [f"| case | lattice | reference pieces | pieces found | lower bound | exact | met | seconds ({workers} workers) "
              "| CPU seconds | D evaluations/s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         found = r["pieces"] if r["pieces"] is not None else "-"
         if r["interlocked"]:
             found = f"{found} (interlocked)"
-        lines.append(f"| {r['case']} | {r['lattice']} | {r['reference'] or '—'} | {found} | "
-                     f"{'yes' if r['exact'] else 'no'} | {'yes' if r['met'] else 'no'} | {r['seconds']} | {r['cpu_seconds']} | "
+        met = "yes" if r["met"] else ("no: the fewest possible (= lower bound)" if r["minimal"] else "no")
+        lines.append(f"| {r['case']} | {r['lattice']} | {r['reference'] or '—'} | {found} | {r['lower_bound'] or '—'} | "
+                     f"{'yes' if r['exact'] else 'no'} | {met} | {r['seconds']} | {r['cpu_seconds']} | "
                      f"{r['d_per_s'] / 1e6:.2f} M |")
     return "\n".join(lines) + "\n"
 

@@ -7,7 +7,7 @@ by splitting the worst pair (75 %) or by growing mismatched pixels (25 %)) follo
 iterations of back-and-forth refinement.  It stops at the first level with an exact
 solution, finishes that level's tries, then descends (`descend`: join two touching pieces
 of the level's candidates, refine, while that gives an exact solution with one piece
-fewer), and returns the exact solution with the fewest pieces, then the smallest area
+fewer, down to the lower bound of bounds.py), and returns the exact solution with the fewest pieces, then the smallest area
 variance (3D: interlock-free solutions first).
 
 A candidate holds one packed label array (all figures concatenated, see refine.pack;
@@ -65,6 +65,7 @@ import numpy as np
 
 from host.dissect.lattice import kernels as K
 from host.dissect.lattice import refine as R
+from host.dissect.lattice.bounds import lower_bound
 from host.dissect.lattice.figures import lattice_geometry
 from host.dissect.lattice.interlock import interlocked
 
@@ -352,6 +353,7 @@ def solve(prob, params, progress=None):
     parents = []
     # level 0: the figures may already be congruent (one piece)
     whole = evaluate(prob, np.zeros(prob["packed"]["eoff"][-1], np.int64), 1, 0.0)
+    stats["lower_bound"] = max(1 if whole.exact else 2, lower_bound(prob["lattice"], prob["figures"])[0])
     if prob["lattice"] == "cubic" and whole.exact:
         whole.interlocked = False
     if whole.exact:
@@ -387,7 +389,7 @@ def solve(prob, params, progress=None):
             found = best_exact(merged)
             if found is not None:
                 if params.descend:
-                    found = descend(prob, params, merged, found, run_level, deadline, stats)
+                    found = descend(prob, params, merged, found, run_level, deadline, stats, stats["lower_bound"])
                 return found, _finish(stats, t0, found.pieces)
             parents = select(merged, params.kept_count(prob["lattice"]), prob["packed"]["eoff"])
             if parents and (best_overall is None or closeness(parents[0]) <= closeness(best_overall)):
@@ -417,7 +419,7 @@ def joined_pairs(prob, cand, lam):
     return out
 
 
-def descend(prob, params, level, found, run_level, deadline, stats):
+def descend(prob, params, level, found, run_level, deadline, stats, floor=2):
     """After the first exact level: look for an exact solution with one piece fewer by joining
     two touching pieces of the level's kept candidates (`joined_pairs`, exact ones first)
     and refining the best joined ones (a level that inserts nothing, `explore` with
@@ -428,8 +430,9 @@ def descend(prob, params, level, found, run_level, deadline, stats):
     candidate as close to exact as the best of level k-1, but in another basin."""
     keep = params.kept_count(prob["lattice"])
     eoff = prob["packed"]["eoff"]
-    # one piece is possible only for congruent figures, which solve tests before level 1
-    while found.pieces > 2 and time.time() < deadline:
+    # one piece is possible only for congruent figures, which solve tests before level 1; `floor`
+    # is the lower bound of bounds.py: no dissection has fewer pieces
+    while found.pieces > max(2, floor) and time.time() < deadline:
         k = found.pieces - 1
         lam = level_lambda(params, k)
         sources = select([c for c in level if c.pieces == k + 1], keep, eoff)
