@@ -77,9 +77,9 @@ def main():
         sa, sb, _ = exact_pair(K, seed)
         rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline", [sa, sb], K,
                         time_limit=a.pipeline_time, workers=a.workers))
-    if not a.quick:
-        sa, sb, _ = exact_pair(4, 0)
-        rows.append(run("constructed exact pair K=4 seed=0, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
+    for seed in ([] if a.quick else range(4)):
+        sa, sb, _ = exact_pair(4, seed)
+        rows.append(run(f"constructed exact pair K=4 seed={seed}, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
                         workers=a.workers))
     sa, sb, _ = exact_pair(2, 0)
     rows.append(run("constructed exact pair K=2 seed=0, second shape mirrored, --allow-flip", [sa, mirror_shape(sb)], 2,

@@ -112,7 +112,7 @@ def test_leaf_queue_serves_the_lowest_bound_first_and_paces_eq1(tree):
     problem, nodes = tree
     pts, h, _ = discretise([BAR, SQUARE], 36)
     ctx = {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]]}
-    stats = {"mip": 0, "pruned_mip": 0, "rejected_shape": 0, "leaves": 0, "rejected_overlap": 0}
+    stats = {"mip": 0, "pruned_mip": 0, "rejected_shape": 0, "leaves": 0, "rejected_overlap": 0, "rejected_start": 0}
     leaves = [n for n in nodes if model.is_complete(problem, n) and model.complete_ok(problem, n)]
     queue = LeafQueue(ratio=4)
     due = []
@@ -152,3 +152,33 @@ def test_nlp_policy_samples_a_test_that_stopped_pruning():
         assert busy.want(7)
         busy.tested(7, pruned=True)
     assert quiet.want(6)  # each depth keeps its own counts
+
+
+def test_eq1_is_skipped_only_for_leaves_that_do_not_tile(tree, monkeypatch):
+    # every screened leaf of the bar ↔ square tree: a leaf whose starting geometry covers a target
+    # with IoU under START_IOU is not solved, and solving it anyway gives no tiling near exact; the
+    # exact answer is still solved
+    from host.dissect.approx import search
+    from host.dissect.approx.search import evaluate_leaf, screen_leaf
+
+    problem, nodes = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    ctx = {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]]}
+    leaves = [n for n in nodes if model.is_complete(problem, n) and model.complete_ok(problem, n)]
+    skipped, exact = 0, []
+    for n in leaves:
+        stats = {"mip": 0, "pruned_mip": 0, "rejected_shape": 0, "leaves": 0, "rejected_overlap": 0, "rejected_start": 0}
+        bound = screen_leaf(problem, n, math.radians(15), stats, ctx)
+        if bound is None:
+            continue
+        r = evaluate_leaf(problem, n, stats, ctx, bound)
+        if stats["rejected_start"]:
+            assert r is None and stats["leaves"] == 0
+            skipped += 1
+            with monkeypatch.context() as m:
+                m.setattr(search, "START_IOU", 0.0)
+                forced = evaluate_leaf(problem, n, stats, ctx, bound)
+            assert forced is None or min(forced["iou_low"]) < 0.9
+        elif r is not None and r["obj"] < 1e-6:
+            exact.append(r)
+    assert skipped >= 1 and exact

@@ -15,7 +15,8 @@ level above it and each worker runs the M/2 tests when its expansion reaches dep
 The surviving frontier is expanded best bound first; an exact answer
 (objective under EXACT) ends every worker's search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
-(LeafQueue); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
+(LeafQueue), and eq. 1 runs only on leaves whose starting geometry already covers the targets
+(START_IOU); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
 (and at M/2 when the frontier was cut above it) a worker stops running the full-geometry test
 where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
 min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
@@ -56,6 +57,12 @@ NEVER = 1 << 62
 # frontier bounds closer than this are one class (solver noise: exact_pair(4, 0)'s M/2 bounds are all
 # 0.0164° ± 1e-6), ordered by simplicity inside it
 BOUND_CLASS = math.radians(0.1)
+# eq. 1 runs on a screened leaf only when its starting geometry (eq. 3's directions, the targets'
+# edge lengths: initial_x, pieces not yet closed) already covers every target with at least this
+# IoU.  Why: eq. 1 costs ~1.5 s a leaf, and in the expansion of exact_pair(4, 1) it was half the
+# time, on 112 leaves that all ended overlapping; their starting IoUs were 0.15–0.67, those of the
+# exact leaves of exact_pair(3, 0–3) 0.99–0.998
+START_IOU = 0.75
 
 
 def threshold(tau_min):
@@ -178,8 +185,12 @@ def screen_leaf(problem, node, thr, stats, ctx):
 def evaluate_leaf(problem, node, stats, ctx, bound):
     """Eq. 1 for a screened complete solution (`bound`: its leaf_bound); None when the result is not a tiling."""
     lb, T, angles, thE = bound
-    stats["leaves"] += 1
     x0 = initial_x(T, angles=angles, directions=thE)
+    _, start = arrangement_report(*place(problem, node, T, x0, ctx["points_low"], ctx["h"]), ctx["outlines"])
+    if min(r["iou"] for r in start) < START_IOU:
+        stats["rejected_start"] += 1
+        return None
+    stats["leaves"] += 1
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5)
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
@@ -237,7 +248,7 @@ def _leaves_under(problem, node, limit, deadline):
 
 def _new_stats():
     return {"nodes": 0, "mip": 0, "nlp": 0, "pruned_mip": 0, "pruned_nlp": 0, "leaves": 0,
-            "nlp_skipped": 0, "rejected_overlap": 0, "rejected_shape": 0, "frontier": 0}
+            "nlp_skipped": 0, "rejected_overlap": 0, "rejected_shape": 0, "rejected_start": 0, "frontier": 0}
 
 
 def expand(problem, nodes, ctx):
