@@ -3,7 +3,8 @@
 Reports pieces found against the reference count and the lower bound (bounds.py), wall
 seconds, and evaluations of D per second (a separate timing of the compiled distance kernel
 on random clusterings with the case's reference piece count, in process CPU time so that
-other load on the machine matters less).  `--warm-up` only compiles the kernels into numba's cache (a build step).
+other load on the machine matters less).  `--warm-up` only compiles the kernels into
+numba's cache (a build step).
 """
 import argparse
 import csv

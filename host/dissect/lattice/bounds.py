@@ -8,8 +8,8 @@ graph need one piece each.  The test uses offsets only (it ignores which transla
 lattice allows, a relaxation), so every conflict is a true one and the bound is valid.
 
 cubes-3-4-5 ↔ cube-6 is the example (JHI's argument, in N. Elkies' note on 3³+4³+5³ = 6³):
-two corners of the 6-cube are five apart along some axis, an offset that no smaller cube
-holds, so the 8 corners need 8 pieces, and the 6 that cases.csv quotes for Zhou & Wang's
+two corners of the 6-cube are 5 apart along some axis (a span of 6 voxels), an offset that
+no smaller cube holds, so the 8 corners need 8 pieces, and the 6 that cases.csv quotes for Zhou & Wang's
 Fig. 1 cannot be reached with the three cubes apart.  The candidates for a clique are the
 elements extreme along a few directions (they hold the corners) and one element per
 component; the clique is an exact maximum over those candidates (networkx).  Every piece
@@ -29,10 +29,9 @@ def components(fig):
     return piece_components(fig["neighbours"], np.zeros(fig["n"], np.int64))
 
 
-def offsets_held(fig, geo):
-    """Every offset, up to a lattice isometry, between two elements of one component of fig:
-    (a boolean array over the offset box, the box's half width per axis)."""
-    comp = components(fig)
+def offsets_held(fig, comp, geo):
+    """Every offset, up to a lattice isometry, between two elements of one component of fig
+    (`comp`: components(fig)): (a boolean array over the offset box, the box's half width per axis)."""
     coords = fig["coords"] - fig["coords"].min(axis=0)
     half = int(coords.max()) if len(coords) else 0
     held = np.zeros((2 * half + 1,) * geo["dim"], bool)
@@ -57,13 +56,12 @@ def _autocorrelation_support(occ):
     return (np.argwhere(corr > 0.5) + np.array(occ.shape) - 1) % np.array(size)
 
 
-def candidates(fig, comp, max_coef=2, max_components=64):
+def candidates(fig, first, max_coef=2, max_components=64):
     """Elements extreme along the directions with integer components |c| ≤ max_coef, plus the
-    first element of every component when there are at most `max_components` (more make
-    the clique search deep; the component count is a bound of its own, see lower_bound)."""
+    first element of every component (`first`) when there are at most `max_components` (more
+    make the clique search deep; the component count is a bound of its own, see lower_bound)."""
     d = fig["coords"].shape[1]
-    ids = np.unique(comp)
-    picks = {int(np.flatnonzero(comp == c)[0]) for c in ids} if len(ids) <= max_components else set()
+    picks = set(first) if len(first) <= max_components else set()
     for direction in itertools.product(range(-max_coef, max_coef + 1), repeat=d):
         if any(direction):
             picks.add(int(np.argmax(fig["coords"] @ np.array(direction))))
@@ -74,14 +72,14 @@ def lower_bound(lattice, figures):
     """(fewest pieces any exact dissection of the figures has by the conflict argument,
     (figure, element indices) of the clique that proves it)."""
     geo = lattice_geometry(lattice)
-    held = [offsets_held(f, geo) for f in figures]
+    comps = [components(f) for f in figures]
+    held = [offsets_held(f, comp, geo) for f, comp in zip(figures, comps)]
     best = (1, (0, []))
-    for x, fig in enumerate(figures):
-        comp = components(fig)
+    for x, (fig, comp) in enumerate(zip(figures, comps)):
         first = [int(np.flatnonzero(comp == c)[0]) for c in np.unique(comp)]
         if len(first) > best[0]:  # every piece lies in one component
             best = (len(first), (x, first))
-        cand = candidates(fig, comp)
+        cand = candidates(fig, first)
         pts = fig["coords"][cand]
         diff = pts[:, None, :] - pts[None, :, :]
         conflict = comp[cand][:, None] != comp[cand][None, :]

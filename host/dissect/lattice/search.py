@@ -7,8 +7,8 @@ by splitting the worst pair (75 %) or by growing mismatched pixels (25 %)) follo
 iterations of back-and-forth refinement.  It stops at the first level with an exact
 solution, finishes that level's tries, then descends (`descend`: join two touching pieces
 of the level's candidates, refine, while that gives an exact solution with one piece
-fewer, down to the lower bound of bounds.py), and returns the exact solution with the fewest pieces, then the smallest area
-variance (3D: interlock-free solutions first).
+fewer, down to the lower bound of bounds.py), and returns the exact solution with the
+fewest pieces, then the smallest area variance (3D: interlock-free solutions first).
 
 A candidate holds one packed label array (all figures concatenated, see refine.pack;
 ``split_labels`` gives one array per figure) with consistent piece ids: piece i is
