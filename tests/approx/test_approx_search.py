@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from host.dissect.approx import model
-from host.dissect.approx.correspond import edge_vectors, groups_from_pairs
+from host.dissect.approx.correspond import best_partitions, edge_vectors, groups_from_pairs
 from host.dissect.approx.dissect import discretise
 from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
 from host.dissect.approx.search import tree_search
@@ -54,6 +54,49 @@ def test_orientation_bound_is_attained_and_below_every_geometry(tree):
         _, err, _ = solve_geometry(T, initial_x(T, angles=theta), mode="max", S_left=problem["S"] - len(n["betas"]),
                                    L_max=10.0, max_eval=40)
         assert lb <= err + 1e-6
+
+
+def _sample_nodes(problem, limit, seed=0):
+    """Up to `limit` nodes of the problem's tree: depth first, each node's children in random order
+    and a random half of them, so the walk reaches the leaves and moves on between subtrees."""
+    rng = np.random.default_rng(seed)
+    out, stack = [], [model.root_node(problem)]
+    while stack and len(out) < limit:
+        n = stack.pop()
+        out.append(n)
+        if not model.is_complete(problem, n):
+            kids = model.children(problem, n)
+            stack.extend(kids[i] for i in rng.permutation(len(kids))[: max(1, len(kids) // 2)])
+    return out
+
+
+def test_the_fast_bound_is_eq3s_bound(tree):
+    # orientation_bound_of (per-member tables) against orientation_bound on the terms: the same value
+    # wherever the latter is exact, the same decision at every threshold; on the bar ↔ square tree and
+    # on 400 nodes of a 4-piece pair's tree, whose deeper nodes have cycles (lattice and MIP paths)
+    from host.dissect.approx.construct import exact_pair
+    from host.dissect.approx.optimize import orientation_bound_of
+
+    problem, nodes = tree
+    sa, sb, _ = exact_pair(4, 0)
+    pts, h, _ = discretise([sa, sb], 96)
+    edges = [edge_vectors(p) / h for p in pts]
+    pairs = best_partitions(edges, 3, 30, 1.0, max_pairs=10, keep=1, node_limit=20000, pair_cost=0.3)[0]
+    big = model.make_problem(edges, groups_from_pairs(pairs), 4)
+    cases = [(problem, n) for n in nodes] + [(big, n) for n in _sample_nodes(big, 400)]
+    assert max(n["depth"] for p, n in cases if p is big) == big["M"]
+    differ = 0
+    for p, n in cases:
+        T = build_terms(p, n, partial=not model.is_complete(p, n))
+        for above in (None, math.radians(15), math.radians(1)):
+            slow = orientation_bound(T, above=above)[0]
+            fast = orientation_bound_of(p, n, above=above)
+            thr = math.inf if above is None else above
+            assert (slow > thr) == (fast > thr)
+            if slow <= thr:
+                assert fast == pytest.approx(slow, abs=1e-9)
+        differ += orientation_bound(T)[0] > 1e-6
+    assert differ >= 50  # the sample is not all zero bounds
 
 
 def test_two_workers_give_the_one_worker_answer(tree):

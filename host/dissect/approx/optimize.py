@@ -383,19 +383,71 @@ def orientation_bound(T, time_limit=5.0, above=None):
     pairs = _placed_term_pairs(T, K)
     if pairs is None:
         return 0.0, np.zeros(K), None
-    a, u, g, _ = pairs
-    # pair groups whose gaps D = u - g·θ turn with ±the same g are one condition on g·θ: the
-    # arc covering all their u (-u for -g) — the same bound below 45°, fewer wrap integers,
-    # and often no cycle left (_cycle_bound)
-    lead = g[np.arange(len(g)), np.argmax(g != 0, axis=1)]
-    flip = np.where(lead < 0, -1.0, 1.0)
-    gu, uu = g * flip[:, None], u * flip
+    a, u, g, con = pairs
+    first = np.unique(con, return_index=True)[1]
+    lbv, theta = _bound_of_gaps([(u[con == con[i]], g[i]) for i in first], K, above, time_limit)
+    if theta is None:
+        return lbv, np.zeros(K), None
+    return lbv, theta, _theta_E(T, a, u, g, theta)
+
+
+def orientation_bound_of(problem, node, above=None, time_limit=5.0):
+    """orientation_bound(build_terms(problem, node), above)'s bound alone, for a pruning test.
+
+    The pairs' gaps u - g·θ come from per-member tables of σ(φ - c) (one per member and rev/mir
+    flags, cached in the problem) instead of per-edge terms: a pruning test needs no angles, and
+    building the terms was most of its cost (on 1 500 nodes of exact_pair(5, 0)'s tree 0.32 ms a
+    call against 1.08 ms).  The same bound: placed constraints only, pairs in member order, as
+    _placed_term_pairs."""
+    n_theta = problem["n_theta"]
+    ext = {}
+    for b, conns in enumerate(node["conn"]):
+        for alpha, cn in enumerate(conns):
+            if cn is not None and cn[0] == "e":
+                ext[cn[1]] = node["form"][b][alpha]
+    groups = []
+    for c in problem["order"][:node["depth"]]:
+        members = problem["constraints"][c]["members"]
+        tabs = []
+        for m in members:
+            rev, mir, coef = ext[m]
+            tabs.append((_member_phase(problem, m, rev, mir), (1.0 if mir else -1.0) * np.asarray(coef, float)))
+        for j in range(len(tabs)):
+            for k in range(j + 1, len(tabs)):
+                groups.append((tabs[j][0] - tabs[k][0], tabs[j][1] - tabs[k][1]))
+    if not groups:
+        return 0.0
+    return _bound_of_gaps(groups, n_theta, above, time_limit)[0]
+
+
+def _member_phase(problem, m, rev, mir):
+    """σ(φ - c) of member m's terms (_term_phase) in its constraint's row order, for form flags rev, mir."""
+    cache = problem.setdefault("_member_phase", {})
+    key = (m, rev, mir)
+    if key not in cache:
+        iv = problem["intervals"][m]
+        e = problem["edges"][iv["shape"]]
+        t = e[(iv["start"] + np.arange(iv["len"])) % len(e)]
+        ph = np.arctan2(t[:, 1], t[:, 0]) - math.pi * (float(rev) + float(mir))
+        ph = (1.0 if mir else -1.0) * ph
+        cache[key] = ph[::-1].copy() if rev else ph
+    return cache[key]
+
+
+def _bound_of_gaps(groups, K, above, time_limit):
+    """Eq. 3's optimum over θ for pair groups (u, g), whose rows' gaps are u_r - g·θ: (bound, θ
+    attaining it, or None when the bound was only established, above `above`, or the MIP gave no point)."""
+    # pair groups whose gaps turn with ±the same g are one condition on g·θ: the arc covering
+    # all their u (-u for -g) — the same bound below 45°, fewer wrap integers, and often no
+    # cycle left (_cycle_bound)
     keys = {}
-    for i, row in enumerate(map(tuple, gu)):
-        keys.setdefault(row, []).append(i)
+    for u, g in groups:
+        nz = np.flatnonzero(g)
+        f = -1.0 if len(nz) and g[nz[0]] < 0 else 1.0
+        keys.setdefault(tuple(f * g), []).append(f * u)
     mids, spreads, gs = [], [], []
-    for row, grp in keys.items():
-        mid, spread = _covering_arc(uu[grp])
+    for row, us in keys.items():
+        mid, spread = _covering_arc(np.concatenate(us))
         mids.append(mid)
         spreads.append(spread)
         gs.append(row)
@@ -403,20 +455,19 @@ def orientation_bound(T, time_limit=5.0, above=None):
     m = len(gs)
     closed = _cycle_bound(mids, spreads, G)
     if closed is not None:
-        lbv, theta = closed
-        return lbv, theta, _theta_E(T, a, u, g, theta)
+        return closed
     if above is not None:
         relaxed = _cycles_lower_bound(mids, spreads, G)
         if relaxed > above:
-            return relaxed, np.zeros(K), None
+            return relaxed, None
     lattice = _lattice_bound(mids, spreads, G)
     if lattice is not None:
         lbv, n = lattice
         if above is not None and lbv > above:
-            return lbv, np.zeros(K), None
+            return lbv, None
         theta = _angles_for_wraps(mids, spreads, G, n, lbv)
         if theta is not None:
-            return lbv, theta, _theta_E(T, a, u, g, theta)
+            return lbv, theta
     nv = K + m + 1  # θ, m_c, t
     it = nv - 1
     # ±(mid_c - g_c·θ + 2πm_c)/2 ≤ t - spread_c/4
@@ -435,10 +486,9 @@ def orientation_bound(T, time_limit=5.0, above=None):
                    options={"time_limit": time_limit, "disp": False})
     bound = getattr(res, "mip_dual_bound", None)
     if res.x is None:
-        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), np.zeros(K), None
+        return (float(bound) if bound is not None and np.isfinite(bound) else 0.0), None
     lbv = float(res.x[it]) if res.status == 0 else float(bound if bound is not None else 0.0)
-    theta = res.x[:K]
-    return lbv, theta, _theta_E(T, a, u, g, theta)
+    return lbv, res.x[:K]
 
 
 def _cycle_bound(mids, spreads, G):

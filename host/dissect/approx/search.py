@@ -32,7 +32,8 @@ import numpy as np
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, place
-from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, implausible_pieces, solve_geometry
+from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, orientation_bound, orientation_bound_of,
+                                          solve_geometry)
 
 DEG15 = math.radians(15.0)
 # objective (eq. 1, ≥ 0; max angle in radians plus λ·Σ squared edge errors in units of h) at which a
@@ -87,13 +88,16 @@ def l_max_bound(problem):
 
     The exact L_max = max_i ||Σ_j e_ij|| depends on the variables and is not smooth; every
     optimised E stays close to its intervals, whose chord is at most their arc length, so a
-    fixed bound of 1.25 × the longest arc keeps (5) a relaxation while staying smooth."""
-    best = 0.0
-    for iv in problem["intervals"]:
-        e = problem["edges"][iv["shape"]]
-        idx = [(iv["start"] + j) % len(e) for j in range(iv["len"])]
-        best = max(best, float(np.linalg.norm(e[idx], axis=1).sum()))
-    return 1.25 * best
+    fixed bound of 1.25 × the longest arc keeps (5) a relaxation while staying smooth.  Kept in the
+    problem: it was 7 % of the eq. 4–5 tests' time."""
+    if "_l_max" not in problem:
+        best = 0.0
+        for iv in problem["intervals"]:
+            e = problem["edges"][iv["shape"]]
+            idx = (iv["start"] + np.arange(iv["len"])) % len(e)
+            best = max(best, float(np.linalg.norm(e[idx], axis=1).sum()))
+        problem["_l_max"] = 1.25 * best
+    return problem["_l_max"]
 
 
 class NlpPolicy:
@@ -167,12 +171,12 @@ def leaf_bound(problem, node, above=None):
 def screen_leaf(problem, node, thr, stats, ctx):
     """leaf_bound's result for a complete solution worth eq. 1, or None: its eq. 3 bound is above
     thr (with pruning) or a piece cannot be a simple counter-clockwise polygon (implausible_pieces)."""
-    bound = leaf_bound(problem, node, above=thr if ctx["prune"] else None)
-    lb, T, angles, thE = bound
     stats["mip"] += 1
-    if ctx["prune"] and lb > thr:
+    if ctx["prune"] and orientation_bound_of(problem, node, above=thr) > thr:
         stats["pruned_mip"] += 1
         return None
+    bound = leaf_bound(problem, node, above=thr if ctx["prune"] else None)
+    lb, T, angles, thE = bound
     if thE is None or implausible_pieces(T, angles, thE, 2 * thr):
         # thE is None when the MIP stopped at its time limit without a solution: no directions to
         # judge the pieces by, and its bound (HiGHS's dual bound, 0 here) would put the leaf first;
@@ -346,7 +350,7 @@ def _expand_star(args):
 
 def _orientation_ok(problem, node, thr, stats):
     stats["mip"] += 1
-    lb, _, _ = orientation_bound(build_terms(problem, node, partial=True), above=thr)
+    lb = orientation_bound_of(problem, node, above=thr)
     if lb > thr:
         stats["pruned_mip"] += 1
         return False
