@@ -38,7 +38,8 @@ def run(name, shapes, K, **kw):
         row = {"case": name, "K": K, "iou": [round(v, 4) for v in st["iou"]],
                "max_angle_deg": round(st["max_angle_error_deg"], 3), "M": st["connection_constraints"],
                "search": [{k: s.get(k) for k in ("frontier", "frontier_kept", "nodes", "mip", "nlp", "pruned_mip",
-                                                  "pruned_nlp", "leaves")} for s in st["search"]]}
+                                                  "pruned_nlp", "leaves", "near_exact_found", "near_exact_seconds")}
+                          for s in st["search"]]}
     except JobFailed as e:
         row = {"case": name, "K": K, "failed": str(e)}
     row["wall_s"] = round(time.monotonic() - t0, 1)

@@ -116,6 +116,23 @@ def test_two_workers_give_the_one_worker_answer(tree):
     assert [(s["at"], s["node"]["betas"]) for s in two] == [(s["at"], s["node"]["betas"]) for s in again]
 
 
+def test_the_near_exact_pass_finds_exact_answers_and_yields_to_the_paper_schedule(tree, monkeypatch):
+    # bar ↔ square has an exact answer: the first pass (eq. 3 ≤ NEAR_EXACT) finds it alone.  With the
+    # first pass's threshold below every bound it finds nothing and the paper's 15° pass finds the answer
+    from host.dissect.approx import search
+
+    problem, _ = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    ctx = {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]], "keep": 4,
+           "node_limit": 100000, "leaf_limit": 2000, "frontier_limit": 20000, "deadline": math.inf}
+    sols, stats = tree_search(problem, ctx, workers=1, seed=3)
+    assert stats["near_exact_found"] and sols[0]["obj"] < 1e-6
+    monkeypatch.setattr(search, "NEAR_EXACT", -1.0)
+    again, st = tree_search(problem, ctx, workers=1, seed=3)
+    assert not st["near_exact_found"] and again[0]["obj"] < 1e-6
+    assert st["frontier"] >= 1 and st["near_exact_seconds"] >= 0
+
+
 def test_implausible_pieces_are_never_a_tiling(tree):
     # every complete leaf of the bar ↔ square tree below eq. 3's threshold: a leaf judged implausible
     # before eq. 1 must not solve to a tiling within the threshold, and the exact answer must pass

@@ -21,6 +21,9 @@ expansion meets them and wait in one queue per worker, best eq. 3 bound first, f
 where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
 min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
 depends only on the seed and the worker count unless the time limit cuts the search short).
+Before that schedule a near-exact pass runs it with the threshold capped at NEAR_EXACT (1°) and
+children tested and ordered by eq. 3 (ordered_children), for at most NEAR_SHARE of the time; the
+paper's pass follows only when it finds nothing (beyond the paper: see NEAR_EXACT).
 """
 import heapq
 import math
@@ -66,8 +69,20 @@ BOUND_CLASS = math.radians(0.1)
 START_IOU = 0.75
 
 
-def threshold(tau_min):
-    return min(DEG15, 1.5 * tau_min)
+# The first pass of tree_search looks for a near-exact dissection: threshold at most NEAR_EXACT, children
+# below the frontier tested with eq. 3 and taken best bound first (ordered_children), for at most
+# NEAR_SHARE of the time; only when it finds nothing does the paper's schedule (15°) run.  Why: an
+# exact pair's true connectivity keeps eq. 3 bounds near 0 at every depth, and at 1° eq. 3 prunes most
+# of the tree: exact_pair(5, 0) was found in 375 s this way and in none of 254 s at 15°, exact_pair(4, 1)
+# in 59 s against 89 s.  A naturalistic pair costs nothing: dog ↔ bone's four partitions are all pruned
+# at depth 1 in 0.27 s.  Why not the ordering at 15° too: there it prunes little and took
+# exact_pair(4, 1) from 89 s to 108 s.
+NEAR_EXACT = math.radians(1.0)
+NEAR_SHARE = 0.75
+
+
+def threshold(tau_min, cap=DEG15):
+    return min(cap, 1.5 * tau_min)
 
 
 def bound_class(b):
@@ -237,8 +252,31 @@ class LeafQueue:
         return lb, node, bound
 
 
-def _leaves_under(problem, node, limit, deadline):
-    """Complete, valid solutions under node (topology only), up to `limit`."""
+def ordered_children(problem, node, thr, stats, prune):
+    """The children of a node, in expansion order: simplest first; with `prune`, those whose eq. 3
+    bound exceeds thr are left out and the rest go best bound class first, then simplest.
+
+    A test per child is sound (the bound only grows with depth, so a child above thr has no leaf that
+    passes the leaf screen) and cheap (orientation_bound_of, ~0.35 ms, where a node's children cost
+    ~5 ms).  Children at depth M are leaves, which the leaf screen bounds: they are only ordered."""
+    kids = model.children(problem, node)
+    if not prune or node["depth"] + 1 >= problem["M"]:
+        return sorted(kids, key=simplicity)
+    scored = []
+    for i, ch in enumerate(kids):
+        stats["mip"] += 1
+        lb = orientation_bound_of(problem, ch, above=thr)
+        if lb > thr:
+            stats["pruned_mip"] += 1
+            continue
+        scored.append((bound_class(lb), simplicity(ch), i, ch))
+    scored.sort(key=lambda e: e[:3])
+    return [e[3] for e in scored]
+
+
+def _leaves_under(problem, node, limit, deadline, thr, stats, order):
+    """Complete, valid solutions under node (topology only; with `order`, ordered_children's eq. 3
+    test at thr too), up to `limit`."""
     out, stack = [], [node]
     while stack and len(out) < limit and time.monotonic() < deadline:
         n = stack.pop()
@@ -246,7 +284,7 @@ def _leaves_under(problem, node, limit, deadline):
             if model.complete_ok(problem, n):
                 out.append(n)
             continue
-        stack.extend(reversed(model.children(problem, n)))
+        stack.extend(reversed(ordered_children(problem, n, thr, stats, order) if order else model.children(problem, n)))
     return out
 
 
@@ -269,6 +307,11 @@ def expand(problem, nodes, ctx):
     d2 = ctx["d2"]
     policy = NlpPolicy()
     queue = LeafQueue()
+    cap = ctx.get("cap", DEG15)
+    order = ctx.get("order_children", False)
+
+    def thr():
+        return threshold(tau[0], cap)
 
     def record(sol):
         if sol is None:
@@ -290,7 +333,7 @@ def expand(problem, nodes, ctx):
             if time.monotonic() > deadline or exact_found():
                 return
             lb, leaf, bound = queue.pop()
-            if ctx["prune"] and lb > threshold(tau[0]):
+            if ctx["prune"] and lb > thr():
                 stats["pruned_mip"] += 1  # τ_min tightened the threshold since it was screened
                 continue
             record(evaluate_leaf(problem, leaf, stats, ctx, bound))
@@ -303,34 +346,36 @@ def expand(problem, nodes, ctx):
         stats["nodes"] += 1
         if n["depth"] == M:
             if model.complete_ok(problem, n):
-                queue.push(screen_leaf(problem, n, threshold(tau[0]), stats, ctx), n)
+                queue.push(screen_leaf(problem, n, thr(), stats, ctx), n)
                 drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
-            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until)
+            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until, thr(), stats, order)
             if not leaves:
                 return
-            if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
+            if prune_test(problem, n, thr(), stats, policy) is None:
                 return
             for leaf in leaves:
                 if time.monotonic() > expand_until:
                     return
-                queue.push(screen_leaf(problem, leaf, threshold(tau[0]), stats, ctx), leaf)
+                queue.push(screen_leaf(problem, leaf, thr(), stats, ctx), leaf)
             drain()
             return
         if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
             # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
-            if prune_test(problem, n, threshold(tau[0]), stats, policy) is None:
+            if prune_test(problem, n, thr(), stats, policy) is None:
                 return
         elif ctx["prune"] and ctx["front_depth"] < n["depth"] < ctx["d1"]:
             # between a cut frontier and M/2, eq. 3 alone, as frontier() filters those levels: its bound
             # only grows with depth, and it costs ~10 ms where a node's children cost ~70 ms
-            if not _orientation_ok(problem, n, threshold(tau[0]), stats):
+            if not _orientation_ok(problem, n, thr(), stats):
                 return
         # simplest children first (fewest new intervals, then fewest on the largest piece): long chains
         # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
         # 1 512 complete solutions screened, 13 under 15°, instead of 335 and 2)
-        for ch in sorted(model.children(problem, n), key=simplicity):
+        kids = (ordered_children(problem, n, thr(), stats, True) if order and n["depth"] >= ctx["d1"]
+                else sorted(model.children(problem, n), key=simplicity))
+        for ch in kids:
             dfs(ch)
 
     for n in nodes:
@@ -357,10 +402,10 @@ def _orientation_ok(problem, node, thr, stats):
     return True
 
 
-def frontier(problem, depth, deadline, limit, prune=False, stats=None):
+def frontier(problem, depth, deadline, limit, prune=False, stats=None, cap=DEG15):
     """Every node at `depth` (breadth by depth, topology checks).
 
-    With `prune`, the levels above `depth` are filtered by the orientation MIP at 15°: its
+    With `prune`, the levels above `depth` are filtered by the orientation MIP at `cap`: its
     bound only grows with depth (a child adds terms to the max), so a node removed here has
     no descendant that would survive the pruning at depth M/2 — the same frontier, reached
     without generating the children of hopeless nodes."""
@@ -376,7 +421,7 @@ def frontier(problem, depth, deadline, limit, prune=False, stats=None):
             for i, n in enumerate(nxt):
                 if time.monotonic() > deadline:
                     return kept + nxt[i:]
-                if _orientation_ok(problem, n, DEG15, stats):
+                if _orientation_ok(problem, n, cap, stats):
                     kept.append(n)
             nxt = kept
         level = nxt
@@ -386,7 +431,24 @@ def frontier(problem, depth, deadline, limit, prune=False, stats=None):
 
 
 def tree_search(problem, ctx, workers=1, seed=0):
-    """The whole schedule for one set of correspondences. Returns (best solutions, stats)."""
+    """The whole schedule for one set of correspondences: with pruning, first the near-exact pass
+    (NEAR_EXACT), then, if it found nothing, the paper's. Returns (best solutions, stats)."""
+    if not ctx["prune"]:
+        return _schedule(problem, dict(ctx, cap=DEG15, order_children=False), workers, seed)
+    t0 = time.monotonic()
+    near = min(ctx["deadline"], t0 + NEAR_SHARE * max(0.0, ctx["deadline"] - t0))
+    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True), workers, seed)
+    stats["near_exact_seconds"] = round(time.monotonic() - t0, 2)
+    stats["near_exact_found"] = bool(sols)
+    if sols:
+        return sols, stats
+    sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False), workers, seed)
+    _add_stats(stats, rest)  # both passes' work
+    return sols, stats
+
+
+def _schedule(problem, ctx, workers, seed):
+    """One pass of the schedule at threshold cap (ctx["cap"]) until ctx["deadline"]."""
     M = problem["M"]
     d1 = max(1, M // 2)
     d2 = max(d1, (3 * M) // 4)
@@ -395,7 +457,7 @@ def tree_search(problem, ctx, workers=1, seed=0):
     t_now = time.monotonic()
     stats = _new_stats()
     front = frontier(problem, d1, t_now + 0.4 * max(0.0, ctx["deadline"] - t_now), ctx["frontier_limit"],
-                     prune=ctx["prune"], stats=stats)
+                     prune=ctx["prune"], stats=stats, cap=ctx["cap"])
     stats["frontier"] = len(front)
     ctx["front_depth"] = front[0]["depth"] if front else d1
     rng = np.random.default_rng(seed)
@@ -410,7 +472,8 @@ def tree_search(problem, ctx, workers=1, seed=0):
             # meets the M/2 tests in the workers' expansion.
             t_now = time.monotonic()
             test_deadline = t_now + 0.5 * max(0.0, ctx["deadline"] - t_now)
-            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline) for w in range(workers)])
+            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline, ctx["cap"])
+                                                    for w in range(workers)])
             kept = []
             for w, (bs, st) in enumerate(bounds):
                 _add_stats(stats, st)
@@ -445,14 +508,14 @@ def _add_stats(total, part):
 
 
 def _bound_share(args):
-    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at 15°): (bounds, stats).
+    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at the pass's cap): (bounds, stats).
 
     A bound is None for a pruned node and inf for one left untested at the deadline (it is
     still expanded, after the tested ones, and tested at depth 3M/4).  Every node is tested (no
     NlpPolicy): the bounds order the frontier, and with the policy's eq. 3 bounds for the skipped
     nodes exact_pair(3, 4) lost its exact answer (0.883/0.848 instead of 0.999/0.999 in 200 s).  The tests run in the
     workers, not in the parent, so that every core prunes the frontier."""
-    problem, nodes, deadline = args
+    problem, nodes, deadline, cap = args
     stats = _new_stats()
-    out = [prune_test(problem, n, DEG15, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
+    out = [prune_test(problem, n, cap, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
     return out, stats
