@@ -73,10 +73,10 @@ START_IOU = 0.75
 # below the frontier tested with eq. 3 and taken best bound first (ordered_children), for at most
 # NEAR_SHARE of the time; only when it finds nothing does the paper's schedule (15°) run.  Why: an
 # exact pair's true connectivity keeps eq. 3 bounds near 0 at every depth, and at 1° eq. 3 prunes most
-# of the tree: exact_pair(5, 0) was found in 375 s this way and in none of 254 s at 15°, exact_pair(4, 1)
-# in 59 s against 89 s.  A naturalistic pair costs nothing: dog ↔ bone's four partitions are all pruned
-# at depth 1 in 0.27 s.  Why not the ordering at 15° too: there it prunes little and took
-# exact_pair(4, 1) from 89 s to 108 s.
+# of the tree: exact_pair(5, 0) was found in 340 s this way and not in 254 s of search at 15°,
+# exact_pair(4, 0–3) in 35–40 s against 80–113 s.  A naturalistic pair costs nothing: the four partitions
+# of dog ↔ bone and of apple ↔ snake are pruned at depth 1 in 0.2 s in all.  Why not the ordering at
+# 15° too: there it prunes little and took exact_pair(4, 1) from 89 s to 108 s.
 NEAR_EXACT = math.radians(1.0)
 NEAR_SHARE = 0.75
 
