@@ -307,8 +307,8 @@ def expand(problem, nodes, ctx):
     d2 = ctx["d2"]
     policy = NlpPolicy()
     queue = LeafQueue()
-    cap = ctx.get("cap", DEG15)
-    order = ctx.get("order_children", False)
+    cap = ctx["cap"]
+    order = ctx["order_children"]
 
     def thr():
         return threshold(tau[0], cap)
@@ -373,9 +373,7 @@ def expand(problem, nodes, ctx):
         # simplest children first (fewest new intervals, then fewest on the largest piece): long chains
         # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
         # 1 512 complete solutions screened, 13 under 15°, instead of 335 and 2)
-        kids = (ordered_children(problem, n, thr(), stats, True) if order and n["depth"] >= ctx["d1"]
-                else sorted(model.children(problem, n), key=simplicity))
-        for ch in kids:
+        for ch in ordered_children(problem, n, thr(), stats, order and n["depth"] >= ctx["d1"]):
             dfs(ch)
 
     for n in nodes:
