@@ -1,10 +1,11 @@
 """`make bench-approx`: IoU, max angular error, wall time and pruning speed-up of approximate dissection.
 
 Cases: the constructed exact 2-piece pair (bar ↔ square, M = 4) with its known correspondences,
-and the constructed exact 3-piece pair of seed 1 through the whole pipeline, each searched with
-and without the pruning tests (the speed-up, to the exact answer or to the time limit: then the
-ratio is a lower bound); constructed exact pairs through the whole pipeline (correspondence
-search included); the two naturalistic pairs of examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
+and the constructed exact pairs K = 3 seed 1 and K = 4 seed 0 through the whole pipeline, each
+searched with and without the pruning tests (the speed-up, to the exact answer or to the time
+limit: then the ratio is a lower bound); constructed exact pairs K = 2-5 through the whole pipeline
+(correspondence search included); two pairs whose second shape is warped (construct.warp_shape: no
+exact answer, the case of real drawings); the two naturalistic pairs of examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
 Usage: bench_approx.py [--quick] [--workers N] [--natural-time S]
 """
 import argparse
@@ -18,7 +19,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from host.dissect.approx.construct import exact_pair, mirror_shape  # noqa: E402
+from host.dissect.approx.construct import exact_pair, mirror_shape, warp_shape  # noqa: E402
 from host.dissect.approx.dissect import dissect  # noqa: E402
 from host.dissect.approx.shapes import read_shape  # noqa: E402
 from host.errors import JobFailed  # noqa: E402
@@ -72,16 +73,28 @@ def main():
         sa, sb, _ = exact_pair(3, 1)
         ratios.append(("constructed K=3 seed 1, full pipeline",) + speedup(
             rows, "constructed exact pair K=3 seed 1, full pipeline", [sa, sb], 3, a.speedup_time, workers=a.workers))
+        sa, sb, _ = exact_pair(4, 0)
+        ratios.append(("constructed K=4 seed 0, full pipeline",) + speedup(
+            rows, "constructed exact pair K=4 seed 0, full pipeline", [sa, sb], 4, a.speedup_time, workers=a.workers))
     rows.append(run("bar-square, full pipeline", [BAR, SQUARE], 2, segments=36, time_limit=a.pipeline_time,
                     workers=a.workers))
     for K, seed in ([(2, 0)] if a.quick else [(2, 0), (2, 1), (3, 0), (3, 2)]):
         sa, sb, _ = exact_pair(K, seed)
         rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline", [sa, sb], K,
                         time_limit=a.pipeline_time, workers=a.workers))
-    for seed in ([] if a.quick else range(4)):
+    for seed in ([] if a.quick else range(1, 4)):
         sa, sb, _ = exact_pair(4, seed)
         rows.append(run(f"constructed exact pair K=4 seed={seed}, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
                         workers=a.workers))
+    if not a.quick:
+        sa, sb, _ = exact_pair(5, 0)
+        rows.append(run("constructed exact pair K=5 seed=0, full pipeline", [sa, sb], 5, time_limit=a.k4_time,
+                        workers=a.workers))
+        for seed in (0, 2):
+            # no exact answer: the near-exact pass finds nothing and the paper's schedule gets the time left
+            sa, sb, _ = exact_pair(3, seed)
+            rows.append(run(f"constructed pair K=3 seed={seed}, second shape warped 4 % (no exact answer)",
+                            [sa, warp_shape(sb, 0.04)], 3, time_limit=a.pipeline_time, workers=a.workers))
     sa, sb, _ = exact_pair(2, 0)
     rows.append(run("constructed exact pair K=2 seed=0, second shape mirrored, --allow-flip", [sa, mirror_shape(sb)], 2,
                     time_limit=a.pipeline_time, workers=a.workers, allow_flip=True))

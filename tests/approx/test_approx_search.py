@@ -133,6 +133,25 @@ def test_the_near_exact_pass_finds_exact_answers_and_yields_to_the_paper_schedul
     assert st["frontier"] >= 1 and st["near_exact_seconds"] >= 0
 
 
+def test_glue_codes_mirror_the_connections(tree):
+    # the half-edge checks read the flat codes, the geometry reads conn: they must never disagree
+    problem, nodes = tree
+    for n in nodes:
+        assert n["glue"] == tuple(tuple(model.conn_code(c[a]) for c in n["conn"]) for a in range(problem["A"]))
+
+
+def test_a_search_whose_time_is_already_up_returns_nothing(tree):
+    # a partition's share can end before the first level is built (many partitions, a short limit):
+    # the frontier is then the root alone, and both passes must end with no solution, not an error
+    problem, _ = tree
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    for prune in (True, False):
+        ctx = {"prune": prune, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]], "keep": 4,
+               "node_limit": 100000, "leaf_limit": 2000, "frontier_limit": 20000, "deadline": 0.0}
+        sols, stats = tree_search(problem, ctx, workers=1, seed=0)
+        assert sols == [] and stats["leaves"] == 0
+
+
 def test_implausible_pieces_are_never_a_tiling(tree):
     # every complete leaf of the bar ↔ square tree below eq. 3's threshold: a leaf judged implausible
     # before eq. 1 must not solve to a tiling within the threshold, and the exact answer must pass

@@ -182,6 +182,18 @@ def mirror_shape(shape):
     return dict(shape, outline=(np.asarray(shape["outline"], float) * [-1.0, 1.0])[::-1])
 
 
+def warp_shape(shape, amount):
+    """The shape stretched by 1 ± amount along x and y and bent by a smooth wave of amount/2 of its
+    radius: a pair (A, warp_shape(B)) of an exact pair has no exact dissection any more, but one
+    close to it (the case of real drawings; 0.04 on exact_pair(3, 0): best 2.4°)."""
+    o = np.asarray(shape["outline"], float)
+    c = o.mean(0)
+    d = o - c
+    r = float(np.hypot(*d.T).max())
+    bend = np.column_stack([np.sin(2 * d[:, 1] / r), np.sin(3 * d[:, 0] / r)])
+    return dict(shape, outline=c + d * np.array([1 + amount, 1 - amount]) + 0.5 * amount * r * bend)
+
+
 def groups_at(points, groups):
     """exact_triple's groups as model.py groups on resampled outlines `points` (per shape): each
     member from the sample nearest its start point to the sample nearest its end point."""

@@ -6,8 +6,9 @@ Plain data:
   counter-clockwise order = arrangement 0's), `flips` per piece (a tuple: mirrored in arrangement
   α ≥ 1 relative to arrangement 0, one flag per α; `mirrored`),
   `betas` (constraint, piece) per dissection boundary interval, `conn[b][α]` its connection in
-  arrangement α (("e", input interval) external, or ("a", b') adjacent), `form[b][α]` its
-  geometry function in arrangement α, and `depth` (constraints placed).
+  arrangement α (("e", input interval) external, or ("a", b') adjacent), `glue[α][b]` the same
+  connection as an int for the half-edge checks (conn_code), `form[b][α]` its geometry function in
+  arrangement α, and `depth` (constraints placed).
 
 A *form* (rev, mir, coef) is the geometry function G_{α,β} = N(R(coef·θ) M_x^mir E_c) of §4,
 where N is -Rev when rev is set, θ are the pieces' rotation angles and E_c is the constraint's
@@ -34,7 +35,7 @@ import itertools
 
 import numpy as np
 
-from host.dissect.approx.topology import boundary_labels, genus_zero_darts
+from host.dissect.approx.topology import flat_darts, genus_zero_darts, gluing_labels
 
 
 def identity_form(n_theta):
@@ -156,45 +157,35 @@ def _mirror_flags(node, alpha):
 
 
 def root_node(problem):
-    return {"pieces": (), "flips": (), "betas": (), "conn": (), "form": (), "depth": 0}
+    return {"pieces": (), "flips": (), "betas": (), "conn": (), "glue": ((),) * problem["A"], "form": (), "depth": 0}
 
 
-def _arrangement_darts(problem, node, alpha, complete, maps=False):
+def conn_code(c):
+    """A connection as topology.flat_darts reads it: -1 open, b ≥ 0 adjacent to interval b, -2 - i external to input interval i."""
+    if c is None:
+        return -1
+    return c[1] if c[0] == "a" else -2 - c[1]
+
+
+def _flat_node(problem, node, alpha):
+    """The node's arrangement alpha as topology.flat_darts's leading arguments."""
+    outer = problem.get("_outer_arrays")
+    if outer is None:
+        outer = problem["_outer_arrays"] = [np.asarray(o, np.int64) for o in problem["outer"]]
+    pieces = node["pieces"]
+    nb = len(node["betas"])
+    lens = np.fromiter(map(len, pieces), np.int64, len(pieces))
+    flat = np.fromiter(itertools.chain.from_iterable(pieces), np.int64, nb)
+    rev = np.array(_mirror_flags(node, alpha), np.bool_).reshape(len(pieces))
+    return lens, flat, rev, outer[alpha], np.array(node["glue"][alpha], np.int64).reshape(nb)
+
+
+def _arrangement_darts(problem, node, alpha, complete):
     """Arrangement alpha as flat dart arrays for the half-edge check: (next dart in its face,
-    face of each dart, glued dart or -1, number of faces), with `maps` also the darts of the
-    dissection intervals (list) and of the input intervals (dict).  Built in lists: element-wise
-    numpy writes would cost more than the check."""
-    step = 1 if complete else 2  # an open gap dart after every interval of a partial piece
-    nxt, face_of = [], []
-    dart_of_beta = [0] * len(node["betas"])
-    rev = _mirror_flags(node, alpha)
-    for k, plist in enumerate(node["pieces"]):
-        order = plist[::-1] if rev[k] else plist
-        first = len(nxt)
-        for i, b in enumerate(order):
-            dart_of_beta[b] = first + step * i
-        m = step * len(order)
-        nxt.extend(range(first + 1, first + m))
-        nxt.append(first)
-        face_of.extend([k] * m)
-    outer = problem["outer"][alpha]
-    first = len(nxt)
-    n = first + len(outer)
-    dart_of_interval = {i: n - 1 - j for j, i in enumerate(outer)}  # the input shape: its intervals clockwise
-    nxt.extend(range(first + 1, n))
-    nxt.append(first)
-    face_of.extend([len(node["pieces"])] * len(outer))
-    glue = [-1] * n
-    for b, conns in enumerate(node["conn"]):
-        c = conns[alpha]
-        if c is None:
-            continue
-        d = dart_of_beta[b]
-        e = dart_of_interval[c[1]] if c[0] == "e" else dart_of_beta[c[1]]
-        glue[d] = e
-        glue[e] = d
-    arrays = (np.array(nxt), np.array(face_of), np.array(glue), len(node["pieces"]) + 1)
-    return arrays + (dart_of_beta, dart_of_interval) if maps else arrays
+    face of each dart, glued dart or -1, number of faces)."""
+    nxt, face_of, glue, _, _ = flat_darts(*_flat_node(problem, node, alpha), 1 if complete else 2,
+                                          len(problem["intervals"]))
+    return nxt, face_of, glue, len(node["pieces"]) + 1
 
 
 def topology_ok(problem, node, complete=False):
@@ -236,6 +227,7 @@ def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):
     new["flips"] = tuple(flips)
     new["betas"] = node["betas"] + ((c, k),)
     new["conn"] = node["conn"] + (conn,)
+    new["glue"] = tuple(g + (conn_code(conn[a]),) for a, g in enumerate(node["glue"]))
     new["form"] = node["form"] + (forms,)
     return new, b
 
@@ -246,6 +238,11 @@ def _set_conn(node, b, alpha, value):
     cb[alpha] = value
     conn[b] = tuple(cb)
     node["conn"] = tuple(conn)
+    glue = list(node["glue"])
+    row = list(glue[alpha])
+    row[b] = conn_code(value)
+    glue[alpha] = tuple(row)
+    node["glue"] = tuple(glue)
 
 
 def _placements(problem, node, forbid_piece):
@@ -274,9 +271,10 @@ class _Gluing:
     (topology.boundary_labels), from one labelling of its open darts."""
 
     def __init__(self, problem, node, alpha):
-        nxt, face_of, glue, n_faces, self.beta, self.interval = _arrangement_darts(problem, node, alpha, False, True)
-        self.cyc, comp = boundary_labels(nxt, face_of, glue, n_faces)
-        self.comp = comp[face_of]
+        # one compiled call from the node's flat connection codes (`glue`): built in Python, the
+        # arrangement was a third of the tree search's time (exact_pair(5, 0): 518 000 builds at 47 µs)
+        cyc, comp, beta, interval = gluing_labels(*_flat_node(problem, node, alpha), len(problem["intervals"]))
+        self.cyc, self.comp, self.beta, self.interval = cyc.tolist(), comp.tolist(), beta.tolist(), interval.tolist()
         self.pieces = node["pieces"]
         self.reversed = _mirror_flags(node, alpha)
 

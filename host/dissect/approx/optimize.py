@@ -385,7 +385,7 @@ def orientation_bound(T, time_limit=5.0, above=None):
         return 0.0, np.zeros(K), None
     a, u, g, con = pairs
     first = np.unique(con, return_index=True)[1]
-    lbv, theta = _bound_of_gaps([(u[con == con[i]], g[i]) for i in first], K, above, time_limit)
+    lbv, theta = _bound_of_gaps([(u[con == con[i]], g[i], None) for i in first], K, above, time_limit)
     if theta is None:
         return lbv, np.zeros(K), None
     return lbv, theta, _theta_E(T, a, u, g, theta)
@@ -397,8 +397,9 @@ def orientation_bound_of(problem, node, above=None, time_limit=5.0):
     The pairs' gaps u - g·θ come from per-member tables of σ(φ - c) (one per member and rev/mir
     flags, cached in the problem) instead of per-edge terms: a pruning test needs no angles, and
     building the terms was most of its cost (on 1 500 nodes of exact_pair(5, 0)'s tree 0.32 ms a
-    call against 1.08 ms).  The same bound: placed constraints only, pairs in member order, as
-    _placed_term_pairs."""
+    call against 1.08 ms).  The pairs' covering arcs are cached too (_pair_phase), and no angles are
+    solved for (want_theta): 0.14 ms a call on the same nodes.  The same bound: placed constraints
+    only, pairs in member order, as _placed_term_pairs."""
     n_theta = problem["n_theta"]
     ext = {}
     for b, conns in enumerate(node["conn"]):
@@ -408,16 +409,27 @@ def orientation_bound_of(problem, node, above=None, time_limit=5.0):
     groups = []
     for c in problem["order"][:node["depth"]]:
         members = problem["constraints"][c]["members"]
-        tabs = []
-        for m in members:
-            rev, mir, coef = ext[m]
-            tabs.append((_member_phase(problem, m, rev, mir), (1.0 if mir else -1.0) * np.asarray(coef, float)))
-        for j in range(len(tabs)):
-            for k in range(j + 1, len(tabs)):
-                groups.append((tabs[j][0] - tabs[k][0], tabs[j][1] - tabs[k][1]))
+        for j in range(len(members)):
+            rj, mj, cj = ext[members[j]]
+            gj = (1.0 if mj else -1.0) * np.asarray(cj, float)
+            for k in range(j + 1, len(members)):
+                rk, mk, ck = ext[members[k]]
+                u, arc = _pair_phase(problem, (members[j], rj, mj), (members[k], rk, mk))
+                groups.append((u, gj - (1.0 if mk else -1.0) * np.asarray(ck, float), arc))
     if not groups:
         return 0.0
-    return _bound_of_gaps(groups, n_theta, above, time_limit)[0]
+    return _bound_of_gaps(groups, n_theta, above, time_limit, want_theta=False)[0]
+
+
+def _pair_phase(problem, one, other):
+    """(u, its covering arc) of a pair of members with given form flags: σ(φ - c) of `one` minus
+    that of `other` (_member_phase), cached in the problem like the members' tables."""
+    cache = problem.setdefault("_pair_phase", {})
+    key = (one, other)
+    if key not in cache:
+        u = _member_phase(problem, *one) - _member_phase(problem, *other)
+        cache[key] = (u, _covering_arc(u))
+    return cache[key]
 
 
 def _member_phase(problem, m, rev, mir):
@@ -434,26 +446,31 @@ def _member_phase(problem, m, rev, mir):
     return cache[key]
 
 
-def _bound_of_gaps(groups, K, above, time_limit):
-    """Eq. 3's optimum over θ for pair groups (u, g), whose rows' gaps are u_r - g·θ: (bound, θ
-    attaining it, or None when the bound was only established, above `above`, or the MIP gave no point)."""
+def _bound_of_gaps(groups, K, above, time_limit, want_theta=True):
+    """Eq. 3's optimum over θ for pair groups (u, g, arc), whose rows' gaps are u_r - g·θ (arc: u's
+    _covering_arc when known, else None): (bound, θ attaining it, or None when the bound was only
+    established, above `above`, the MIP gave no point, or not `want_theta` and the bound is closed-form)."""
     # pair groups whose gaps turn with ±the same g are one condition on g·θ: the arc covering
     # all their u (-u for -g) — the same bound below 45°, fewer wrap integers, and often no
     # cycle left (_cycle_bound)
     keys = {}
-    for u, g in groups:
+    for u, g, arc in groups:
         nz = np.flatnonzero(g)
         f = -1.0 if len(nz) and g[nz[0]] < 0 else 1.0
-        keys.setdefault(tuple(f * g), []).append(f * u)
+        keys.setdefault(tuple(f * g), []).append((f, u, arc))
     mids, spreads, gs = [], [], []
     for row, us in keys.items():
-        mid, spread = _covering_arc(np.concatenate(us))
+        if len(us) == 1 and us[0][2] is not None:
+            f, _, (mid, spread) = us[0]
+            mid = f * mid
+        else:
+            mid, spread = _covering_arc(np.concatenate([f * u for f, u, _ in us]))
         mids.append(mid)
         spreads.append(spread)
         gs.append(row)
     mids, spreads, G = np.array(mids), np.array(spreads), np.array(gs, dtype=float).reshape(len(gs), K)
     m = len(gs)
-    closed = _cycle_bound(mids, spreads, G)
+    closed = _cycle_bound(mids, spreads, G, want_theta)
     if closed is not None:
         return closed
     if above is not None:
@@ -463,7 +480,7 @@ def _bound_of_gaps(groups, K, above, time_limit):
     lattice = _lattice_bound(mids, spreads, G)
     if lattice is not None:
         lbv, n = lattice
-        if above is not None and lbv > above:
+        if (above is not None and lbv > above) or not want_theta:
             return lbv, None
         theta = _angles_for_wraps(mids, spreads, G, n, lbv)
         if theta is not None:
@@ -491,7 +508,7 @@ def _bound_of_gaps(groups, K, above, time_limit):
     return lbv, res.x[:K]
 
 
-def _cycle_bound(mids, spreads, G):
+def _cycle_bound(mids, spreads, G, want_theta=True):
     """The MIP's optimum in closed form when the constraints' rotation rows G (integer, one per
     pair group) leave at most one cycle, else None.
 
@@ -500,9 +517,9 @@ def _cycle_bound(mids, spreads, G):
     row rank): every r_c = 0 is reachable and the bound is max spread_c/4.  One cycle, y
     primitive: y·r = b with b = y·mid wrapped to (-π, π], and the least max of spread_c/4 +
     |r_c|/2 has the cycle's constraints share |b| in proportion to |y_c| as evenly as their
-    spreads allow.  Returns (bound, θ) with θ in [-π, π]."""
+    spreads allow.  Returns (bound, θ) with θ in [-π, π] (None unless want_theta)."""
     m, K = G.shape
-    rank = np.linalg.matrix_rank(G) if m else 0
+    rank = m - len(_integer_left_null_basis(G)) if m else 0
     r = np.zeros(m)
     base = spreads.max() / 4 if m else 0.0
     n = np.zeros(m)
@@ -526,6 +543,8 @@ def _cycle_bound(mids, spreads, G):
         bound = base
     else:
         return None
+    if not want_theta:
+        return float(bound), None
     # G·θ = mid - r + 2πn is consistent by construction: least squares solves it exactly
     theta = np.linalg.lstsq(G, mids - r + 2 * math.pi * n, rcond=None)[0] if m else np.zeros(K)
     return float(bound), _to_pi(theta)

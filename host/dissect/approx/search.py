@@ -21,9 +21,10 @@ expansion meets them and wait in one queue per worker, best eq. 3 bound first, f
 where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
 min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
 depends only on the seed and the worker count unless the time limit cuts the search short).
-Before that schedule a near-exact pass runs it with the threshold capped at NEAR_EXACT (1°) and
-children tested and ordered by eq. 3 (ordered_children), for at most NEAR_SHARE of the time; the
-paper's pass follows only when it finds nothing (beyond the paper: see NEAR_EXACT).
+Before that schedule a near-exact pass runs it with the threshold capped at NEAR_EXACT (1°),
+children tested and ordered by eq. 3 (ordered_children) and no eq. 4–5 tests (NEAR_NLP), for at
+most NEAR_SHARE of the time; the paper's pass follows only when it finds nothing (beyond the
+paper: see NEAR_EXACT).
 """
 import heapq
 import math
@@ -79,6 +80,11 @@ START_IOU = 0.75
 # 15° too: there it prunes little and took exact_pair(4, 1) from 89 s to 108 s.
 NEAR_EXACT = math.radians(1.0)
 NEAR_SHARE = 0.75
+# The near-exact pass prunes with eq. 3 alone (NlpOff): at 1° its per-child tests cut most of the tree, while
+# the eq. 4–5 tests at M/2 cost 0.32 s a node.  On a warped exact pair (best answer 2.4°, no exact one) they
+# were 19.7 s of the pass's 19.7 s, all 113 nodes pruned; without them the pass ends in 2.1 s, exact_pair(4, 0)
+# and (4, 1) are found in 22.3 and 22.6 s instead of 38.5 and 39.9 s, exact_pair(5, 0) in 308 s instead of 340 s
+NEAR_NLP = False
 
 
 def threshold(tau_min, cap=DEG15):
@@ -95,7 +101,7 @@ def simplicity(node):
     Why: where the bounds cannot tell nodes apart the simplest connectivity is the likeliest
     start of a dissection; on exact_pair(4, 0–3) the true depth-M/2 node moved from a random
     place among 10 707 tied frontier nodes to within the first 92 of 11 865."""
-    return len(node["betas"]), max(len(p) for p in node["pieces"])
+    return len(node["betas"]), max((len(p) for p in node["pieces"]), default=0)
 
 
 def l_max_bound(problem):
@@ -113,6 +119,16 @@ def l_max_bound(problem):
             best = max(best, float(np.linalg.norm(e[idx], axis=1).sum()))
         problem["_l_max"] = 1.25 * best
     return problem["_l_max"]
+
+
+class NlpOff:
+    """The NlpPolicy of a pass that prunes with eq. 3 alone (the near-exact pass: NEAR_NLP)."""
+
+    def want(self, depth):
+        return False
+
+    def tested(self, depth, pruned):
+        pass
 
 
 class NlpPolicy:
@@ -305,7 +321,7 @@ def expand(problem, nodes, ctx):
     expand_until = deadline - DRAIN_SHARE * max(0.0, deadline - t0) if math.isfinite(deadline) else deadline
     M = problem["M"]
     d2 = ctx["d2"]
-    policy = NlpPolicy()
+    policy = NlpPolicy() if ctx["nlp"] else NlpOff()
     queue = LeafQueue()
     cap = ctx["cap"]
     order = ctx["order_children"]
@@ -432,15 +448,15 @@ def tree_search(problem, ctx, workers=1, seed=0):
     """The whole schedule for one set of correspondences: with pruning, first the near-exact pass
     (NEAR_EXACT), then, if it found nothing, the paper's. Returns (best solutions, stats)."""
     if not ctx["prune"]:
-        return _schedule(problem, dict(ctx, cap=DEG15, order_children=False), workers, seed)
+        return _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True), workers, seed)
     t0 = time.monotonic()
     near = min(ctx["deadline"], t0 + NEAR_SHARE * max(0.0, ctx["deadline"] - t0))
-    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True), workers, seed)
+    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True, nlp=NEAR_NLP), workers, seed)
     stats["near_exact_seconds"] = round(time.monotonic() - t0, 2)
     stats["near_exact_found"] = bool(sols)
     if sols:
         return sols, stats
-    sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False), workers, seed)
+    sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True), workers, seed)
     _add_stats(stats, rest)  # both passes' work
     return sols, stats
 
@@ -470,7 +486,7 @@ def _schedule(problem, ctx, workers, seed):
             # meets the M/2 tests in the workers' expansion.
             t_now = time.monotonic()
             test_deadline = t_now + 0.5 * max(0.0, ctx["deadline"] - t_now)
-            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline, ctx["cap"])
+            bounds = _parallel(pool, _bound_share, [(problem, front[w::workers], test_deadline, ctx["cap"], ctx["nlp"])
                                                     for w in range(workers)])
             kept = []
             for w, (bs, st) in enumerate(bounds):
@@ -513,7 +529,7 @@ def _bound_share(args):
     NlpPolicy): the bounds order the frontier, and with the policy's eq. 3 bounds for the skipped
     nodes exact_pair(3, 4) lost its exact answer (0.883/0.848 instead of 0.999/0.999 in 200 s).  The tests run in the
     workers, not in the parent, so that every core prunes the frontier."""
-    problem, nodes, deadline, cap = args
+    problem, nodes, deadline, cap, nlp = args
     stats = _new_stats()
-    out = [prune_test(problem, n, cap, stats) if time.monotonic() <= deadline else math.inf for n in nodes]
+    out = [prune_test(problem, n, cap, stats, None if nlp else NlpOff()) if time.monotonic() <= deadline else math.inf for n in nodes]
     return out, stats

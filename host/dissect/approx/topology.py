@@ -41,7 +41,7 @@ def _face_components(face_of, glue, n_faces):
     for d in range(len(glue)):
         if glue[d] > d:
             _union(fpar, face_of[d], face_of[glue[d]])
-    comp = np.empty(n_faces, np.int64)
+    comp = np.full(n_faces, 0)
     for f in range(n_faces):
         comp[f] = _find(fpar, f)
     return comp
@@ -53,7 +53,7 @@ def _boundary_cycles(nxt, glue):
 
     From an open dart, turn around its head vertex through glued darts to the next open one."""
     n = len(nxt)
-    cyc = np.full(n, -1, np.int64)
+    cyc = np.full(n, -1)
     k = 0
     for d in range(n):
         if glue[d] >= 0 or cyc[d] >= 0:
@@ -71,6 +71,54 @@ def _boundary_cycles(nxt, glue):
             cur = e
         k += 1
     return cyc, k
+
+
+@njit(cache=True)
+def flat_darts(lens, flat, rev, outer, codes, step, n_intervals):
+    """One arrangement's darts from flat arrays: pieces' interval ids concatenated (`flat`, `lens`
+    per piece, `rev`: the piece's order reversed in this arrangement), the shape's intervals in
+    boundary order (`outer`), per interval its connection code (-1 open, b ≥ 0 adjacent to interval
+    b, -2 - i external to input interval i) and `step` darts per interval (2: a gap dart after
+    each).  Returns (nxt, face_of, glue, dart of each dissection interval, dart of each input
+    interval or -1): the pieces are faces 0.., the input shape the last face, its darts clockwise."""
+    # allocations without a dtype argument: numba unpickles a dtype constant on every call
+    nb = len(flat)
+    n_pieces = len(lens)
+    n = step * nb + len(outer)
+    nxt = np.full(n, 0)
+    face_of = np.full(n, 0)
+    dart_of_beta = np.full(nb, 0)
+    pos = 0
+    start = 0
+    for k in range(n_pieces):
+        size = lens[k]
+        m = step * size
+        for i in range(size):
+            b = flat[start + size - 1 - i] if rev[k] else flat[start + i]
+            dart_of_beta[b] = pos + step * i
+        for j in range(m):
+            nxt[pos + j] = pos + j + 1
+            face_of[pos + j] = k
+        nxt[pos + m - 1] = pos
+        pos += m
+        start += size
+    first = pos
+    dart_of_interval = np.full(n_intervals, -1)
+    for j in range(len(outer)):
+        dart_of_interval[outer[j]] = n - 1 - j
+        nxt[first + j] = first + j + 1
+        face_of[first + j] = n_pieces
+    nxt[n - 1] = first
+    glue = np.full(n, -1)
+    for b in range(nb):
+        c = codes[b]
+        if c == -1:
+            continue
+        d = dart_of_beta[b]
+        e = dart_of_beta[c] if c >= 0 else dart_of_interval[-c - 2]
+        glue[d] = e
+        glue[e] = d
+    return nxt, face_of, glue, dart_of_beta, dart_of_interval
 
 
 @njit(cache=True)
@@ -149,3 +197,14 @@ def boundary_labels(nxt, face_of, glue, n_faces):
     labelling answers the check for every candidate connection of a slot."""
     cyc, _ = _boundary_cycles(nxt, glue)
     return cyc, _face_components(face_of, glue, n_faces)
+
+
+@njit(cache=True)
+def gluing_labels(lens, flat, rev, outer, codes, n_intervals):
+    """boundary_labels of a partial arrangement built by flat_darts (step 2), in one compiled call:
+    (boundary cycle of every dart, component of every dart's face, dart of each dissection
+    interval, dart of each input interval or -1)."""
+    nxt, face_of, glue, dart_of_beta, dart_of_interval = flat_darts(lens, flat, rev, outer, codes, 2, n_intervals)
+    cyc, _ = _boundary_cycles(nxt, glue)
+    comp = _face_components(face_of, glue, len(lens) + 1)
+    return cyc, comp[face_of], dart_of_beta, dart_of_interval
