@@ -519,7 +519,7 @@ def _cycle_bound(mids, spreads, G, want_theta=True):
     |r_c|/2 has the cycle's constraints share |b| in proportion to |y_c| as evenly as their
     spreads allow.  Returns (bound, θ) with θ in [-π, π] (None unless want_theta)."""
     m, K = G.shape
-    rank = m - len(_integer_left_null_basis(G)) if m else 0
+    rank = np.linalg.matrix_rank(G) if m else 0
     r = np.zeros(m)
     base = spreads.max() / 4 if m else 0.0
     n = np.zeros(m)
