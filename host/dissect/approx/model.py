@@ -268,7 +268,7 @@ def _later_need(problem, depth):
 
 class _Gluing:
     """Which connections of arrangement alpha keep a genus-0 partial node at genus 0
-    (topology.boundary_labels), from one labelling of its open darts."""
+    (topology.gluing_labels, boundary_labels' rule), from one labelling of its open darts."""
 
     def __init__(self, problem, node, alpha):
         # one compiled call from the node's flat connection codes (`glue`): built in Python, the

@@ -522,7 +522,8 @@ def _add_stats(total, part):
 
 
 def _bound_share(args):
-    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5, at the pass's cap): (bounds, stats).
+    """One worker's share of the depth-M/2 pruning tests (eq. 3, then eq. 4–5 unless the pass has them
+    off, at the pass's cap): (bounds, stats).
 
     A bound is None for a pruned node and inf for one left untested at the deadline (it is
     still expanded, after the tested ones, and tested at depth 3M/4).  Every node is tested (no

@@ -81,7 +81,6 @@ def flat_darts(lens, flat, rev, outer, codes, step, n_intervals):
     b, -2 - i external to input interval i) and `step` darts per interval (2: a gap dart after
     each).  Returns (nxt, face_of, glue, dart of each dissection interval, dart of each input
     interval or -1): the pieces are faces 0.., the input shape the last face, its darts clockwise."""
-    # allocations without a dtype argument: numba unpickles a dtype constant on every call
     nb = len(flat)
     n_pieces = len(lens)
     n = step * nb + len(outer)
