@@ -202,9 +202,9 @@ def leaf_bound(problem, node, above=None):
 def screen_leaf(problem, node, thr, stats, ctx):
     """leaf_bound's result for a complete solution worth eq. 1, or None: its eq. 3 bound is above
     thr (with pruning) or a piece cannot be a simple counter-clockwise polygon (implausible_pieces)."""
-    stats["mip"] += 1
-    if ctx["prune"] and orientation_bound_of(problem, node, above=thr) > thr:
-        stats["pruned_mip"] += 1
+    if not ctx["prune"]:
+        stats["mip"] += 1
+    elif _eq3_bound(problem, node, thr, stats) is None:
         return None
     bound = leaf_bound(problem, node, above=thr if ctx["prune"] else None)
     lb, T, angles, thE = bound
@@ -280,10 +280,8 @@ def ordered_children(problem, node, thr, stats, prune):
         return sorted(kids, key=simplicity)
     scored = []
     for i, ch in enumerate(kids):
-        stats["mip"] += 1
-        lb = orientation_bound_of(problem, ch, above=thr)
-        if lb > thr:
-            stats["pruned_mip"] += 1
+        lb = _eq3_bound(problem, ch, thr, stats)
+        if lb is None:
             continue
         scored.append((bound_class(lb), simplicity(ch), i, ch))
     scored.sort(key=lambda e: e[:3])
@@ -384,7 +382,7 @@ def expand(problem, nodes, ctx):
         elif ctx["prune"] and ctx["front_depth"] < n["depth"] < ctx["d1"]:
             # between a cut frontier and M/2, eq. 3 alone, as frontier() filters those levels: its bound
             # only grows with depth, and it costs ~10 ms where a node's children cost ~70 ms
-            if not _orientation_ok(problem, n, thr(), stats):
+            if _eq3_bound(problem, n, thr(), stats) is None:
                 return
         # simplest children first (fewest new intervals, then fewest on the largest piece): long chains
         # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
@@ -407,13 +405,14 @@ def _expand_star(args):
         raise RuntimeError("approx search worker failed:\n" + traceback.format_exc()) from None
 
 
-def _orientation_ok(problem, node, thr, stats):
+def _eq3_bound(problem, node, thr, stats):
+    """The node's eq. 3 bound (orientation_bound_of), counted in stats; None when it is above thr (pruned)."""
     stats["mip"] += 1
     lb = orientation_bound_of(problem, node, above=thr)
     if lb > thr:
         stats["pruned_mip"] += 1
-        return False
-    return True
+        return None
+    return lb
 
 
 def frontier(problem, depth, deadline, limit, prune=False, stats=None, cap=DEG15):
@@ -435,7 +434,7 @@ def frontier(problem, depth, deadline, limit, prune=False, stats=None, cap=DEG15
             for i, n in enumerate(nxt):
                 if time.monotonic() > deadline:
                     return kept + nxt[i:]
-                if _orientation_ok(problem, n, cap, stats):
+                if _eq3_bound(problem, n, cap, stats) is not None:
                     kept.append(n)
             nxt = kept
         level = nxt
