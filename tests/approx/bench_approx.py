@@ -87,9 +87,10 @@ def main():
         rows.append(run(f"constructed exact pair K=4 seed={seed}, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
                         workers=a.workers))
     if not a.quick:
-        sa, sb, _ = exact_pair(5, 0)
-        rows.append(run("constructed exact pair K=5 seed=0, full pipeline", [sa, sb], 5, time_limit=a.k4_time,
-                        workers=a.workers))
+        for seed in (0, 1):
+            sa, sb, _ = exact_pair(5, seed)
+            rows.append(run(f"constructed exact pair K=5 seed={seed}, full pipeline", [sa, sb], 5, time_limit=a.k4_time,
+                            workers=a.workers))
         for seed in (0, 2):
             # no exact answer: the near-exact pass finds nothing and the paper's schedule gets the time left
             sa, sb, _ = exact_pair(3, seed)

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from host.dissect.approx import model
+from host.dissect.approx import closure, model
 from host.dissect.approx.correspond import best_partitions, edge_vectors, groups_from_pairs
 from host.dissect.approx.dissect import discretise
 from host.dissect.approx.optimize import build_terms, initial_x, orientation_bound, solve_geometry
-from host.dissect.approx.search import tree_search
+from host.dissect.approx.search import EXACT, NEAR_EXACT, tree_search
 
 BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), "holes": []}
 SQUARE = {"name": "square", "outline": np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float), "holes": []}
@@ -261,3 +261,72 @@ def test_eq1_is_skipped_only_for_leaves_that_do_not_tile(tree, monkeypatch):
         elif r is not None and r["obj"] < 1e-6:
             exact.append(r)
     assert skipped >= 1 and exact
+
+
+@pytest.fixture(scope="module")
+def walked():
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    problem = model.make_problem([edge_vectors(p) / h for p in pts], groups_from_pairs(TRUE), 2)
+    parent, leaves, stack = {}, [], [(model.root_node(problem), None)]
+    while stack:
+        n, up = stack.pop()
+        parent[id(n)] = up
+        if model.is_complete(problem, n):
+            if model.complete_ok(problem, n):
+                leaves.append(n)
+            continue
+        stack.extend((ch, n) for ch in model.children(problem, n))
+    return problem, parent, leaves
+
+
+def _objective(problem, leaf):
+    T = build_terms(problem, leaf, partial=False)
+    _, theta, thE = orientation_bound(T)
+    obj, _, _ = solve_geometry(T, initial_x(T, angles=theta, directions=thE), mode="max", max_eval=200, tol=1e-9)
+    return obj
+
+
+def test_closure_keeps_exact_dissections_and_their_ancestors_and_prunes_open_pieces(walked):
+    problem, parent, leaves = walked
+    exact = [leaf for leaf in leaves if _objective(problem, leaf) < EXACT]
+    assert exact, "the pair has exact dissections under its true correspondences"
+    for leaf in exact:
+        n = leaf
+        while n is not None and n["depth"]:
+            assert closure.closure_possible(problem, n, NEAR_EXACT, EXACT), f"pruned an exact answer at depth {n['depth']}"
+            n = parent[id(n)]
+    rejected = [leaf for leaf in leaves if not closure.closure_possible(problem, leaf, NEAR_EXACT, EXACT)]
+    assert rejected, "some complete solutions' pieces do not close"
+    assert not any(any(r is e for e in exact) for r in rejected)
+
+
+def test_closing_choice_needs_one_chain_that_closes_every_piece():
+    gaps = np.array([3 + 0j, -3 + 0j])
+    tol = np.full(2, 0.1)
+    closes = (np.array([1]), np.array([[-3 + 0j, 3 + 0j]]), np.zeros((1, 2)))
+    half = (np.array([1]), np.array([[-3 + 0j, 0j]]), np.zeros((1, 2)))
+    assert closure._closing_choice(gaps, tol, [closes], room=4)
+    assert not closure._closing_choice(gaps, tol, [half], room=4)
+    assert not closure._closing_choice(gaps, tol, [closes], room=0)  # no room for its interval
+    assert not closure._closing_choice(gaps, tol, [], room=4)  # a complete solution: its pieces must be closed
+    assert closure._closing_choice(np.zeros(2, complex), tol, [], room=4)
+    # two constraints: only the pair of chains that together close both pieces will do
+    a = (np.array([1, 1]), np.array([[-3 + 0j, 0j], [0j, 0j]]), np.zeros((2, 2)))
+    b = (np.array([1, 1]), np.array([[0j, 1j], [0j, 3 + 0j]]), np.zeros((2, 2)))
+    assert closure._closing_choice(gaps, tol, [a, b], room=4)
+    assert not closure._closing_choice(gaps, tol, [a, b], room=1)
+
+
+def test_coverable_by_lengths():
+    chords, tols = [(5.0, 0.0)], (0.1, 0.1)
+    assert closure._coverable((5.0, 0.0), tols, chords, [[1, 3]], room=4, sink=False)
+    assert not closure._coverable((5.0, 5.0), tols, chords, [[1]], room=4, sink=False)  # two open pieces, one interval
+    assert closure._coverable((5.0, 5.0), tols, chords, [[1, 3]], room=4, sink=False)  # 5 = one chord, 5 ≤ two chords
+    assert not closure._coverable((5.0, 5.0), tols, chords, [[1, 3]], room=2, sink=False)
+    assert not closure._coverable((11.0, 0.0), tols, chords, [[1]], room=4, sink=False)  # longer than the chord
+    assert closure._coverable((float("nan"), 0.0), tols, chords, [[1]], room=4, sink=False)  # undetermined takes it
+    assert not closure._coverable((3.0, 0.0), tols, [], [], room=4, sink=False)  # complete: must be closed
+    assert math.isclose(closure._chord_length({"constraints": [{"members": [0, 1]}],
+                                               "intervals": [{"shape": 0, "start": 0, "len": 2},
+                                                             {"shape": 1, "start": 0, "len": 2}],
+                                               "edges": [np.array([[1.0, 0], [1, 0]]), np.array([[0, 1.0], [0, 1]])]}, 0), 2.0)

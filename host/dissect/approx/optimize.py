@@ -400,7 +400,24 @@ def orientation_bound_of(problem, node, above=None, time_limit=5.0):
     call against 1.08 ms).  The pairs' covering arcs are cached too (_pair_phase), and no angles are
     solved for (want_theta): 0.14 ms a call on the same nodes.  The same bound: placed constraints
     only, pairs in member order, as _placed_term_pairs."""
-    n_theta = problem["n_theta"]
+    groups = _node_pair_groups(problem, node)
+    if not groups:
+        return 0.0
+    return _bound_of_gaps(groups, problem["n_theta"], above, time_limit, want_theta=False)[0]
+
+
+def orientation_angles_of(problem, node, above=None, time_limit=5.0):
+    """orientation_bound_of's bound with piece angles attaining it: (bound, θ or None, rotation rows G)."""
+    groups = _node_pair_groups(problem, node)
+    K = problem["n_theta"]
+    if not groups:
+        return 0.0, None, np.zeros((0, K))
+    lb, theta = _bound_of_gaps(groups, K, above, time_limit)
+    return lb, theta, np.array([g for _, g, _ in groups]).reshape(len(groups), K)
+
+
+def _node_pair_groups(problem, node):
+    """The (u, g, covering arc) pair groups of a node's placed constraints (_bound_of_gaps's input)."""
     ext = {}
     for b, conns in enumerate(node["conn"]):
         for alpha, cn in enumerate(conns):
@@ -416,9 +433,53 @@ def orientation_bound_of(problem, node, above=None, time_limit=5.0):
                 rk, mk, ck = ext[members[k]]
                 u, arc = _pair_phase(problem, (members[j], rj, mj), (members[k], rk, mk))
                 groups.append((u, gj - (1.0 if mk else -1.0) * np.asarray(ck, float), arc))
-    if not groups:
-        return 0.0
-    return _bound_of_gaps(groups, n_theta, above, time_limit, want_theta=False)[0]
+    return groups
+
+
+def closure_gaps_of(problem, node, theta, G):
+    """Per piece: its closure gap (the sum of its edge vectors in arrangement 0's frame, each interval
+    taken as its constraint's root targets under its form, for piece angles θ), a NaN row where the
+    rotation rows G leave it undetermined; and the pieces' arc lengths.
+
+    Undetermined: θ may move along G's null space without changing eq. 3's bound, and a gap that
+    moves with it (a piece whose angle no row ties yet) says nothing.  Several discrete optima (wrap
+    solutions of index > 1) are not looked for: the gap is the returned optimum's."""
+    K = len(node["pieces"])
+    piece = np.array([k for _, k in node["betas"]], int)
+    roots = [problem["constraints"][c]["I"] for c, _ in node["betas"]]
+    vec = np.array([interval_chord(problem, i)[0] for i in roots], float).reshape(-1, 2)
+    forms = [f[0] for f in node["form"]]
+    vec[[i for i, f in enumerate(forms) if f[1]], 0] *= -1.0
+    vec[[i for i, f in enumerate(forms) if f[0]]] *= -1.0
+    coef = np.array([f[2] for f in forms], float).reshape(len(forms), -1)
+    total = np.bincount(piece, weights=[interval_chord(problem, i)[1] for i in roots], minlength=K)
+
+    def gaps_at(th):
+        phi = coef @ th
+        c, s = np.cos(phi), np.sin(phi)
+        v = np.zeros((K, 2))
+        np.add.at(v, piece, np.column_stack([c * vec[:, 0] - s * vec[:, 1], s * vec[:, 0] + c * vec[:, 1]]))
+        return v
+
+    theta = np.asarray(theta, float)
+    gaps = gaps_at(theta)
+    _, sv, vt = np.linalg.svd(G, full_matrices=True)
+    for n in vt[int(np.sum(sv > 1e-9)):]:
+        gaps[np.any(np.abs(gaps_at(theta + 0.7 * n) - gaps) > 1e-6, axis=1)] = np.nan
+    return gaps, total
+
+
+def interval_chord(problem, i):
+    """(net vector, arc length) of input interval i's targets (cached in the problem)."""
+    chords = problem.get("_chords")
+    if chords is None:
+        chords = []
+        for iv in problem["intervals"]:
+            e = problem["edges"][iv["shape"]]
+            t = e[(iv["start"] + np.arange(iv["len"])) % len(e)]
+            chords.append((t.sum(0), float(np.linalg.norm(t, axis=1).sum())))
+        problem["_chords"] = chords
+    return chords[i]
 
 
 def _pair_phase(problem, one, other):

@@ -22,8 +22,9 @@ where it has stopped pruning, and samples it from then on (NlpPolicy).  The thre
 min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
 depends only on the seed and the worker count unless the time limit cuts the search short).
 Before that schedule a near-exact pass runs it with the threshold capped at NEAR_EXACT (1°),
-children tested and ordered by eq. 3 (ordered_children) and no eq. 4–5 tests (NEAR_NLP), for at
-most NEAR_SHARE of the time; the paper's pass follows only when it finds nothing (beyond the
+children tested and ordered by eq. 3 (ordered_children), no eq. 4–5 tests (NEAR_NLP) and nodes near
+the leaves whose pieces can no longer close pruned (closure.py, CLOSURE_LEVELS), for at most
+NEAR_SHARE of the time; the paper's pass follows only when it finds nothing (beyond the
 paper: see NEAR_EXACT).
 """
 import heapq
@@ -36,8 +37,9 @@ import numpy as np
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, place
-from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, orientation_bound, orientation_bound_of,
-                                          solve_geometry)
+from host.dissect.approx.closure import closure_possible
+from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, orientation_angles_of, orientation_bound,
+                                          orientation_bound_of, solve_geometry)
 
 DEG15 = math.radians(15.0)
 # objective (eq. 1, ≥ 0; max angle in radians plus λ·Σ squared edge errors in units of h) at which a
@@ -85,6 +87,14 @@ NEAR_SHARE = 0.75
 # were 19.7 s of the pass's 19.7 s, all 113 nodes pruned; without them the pass ends in 2.1 s, exact_pair(4, 0)
 # and (4, 1) are found in 22.3 and 22.6 s instead of 38.5 and 39.9 s, exact_pair(5, 0) in 308 s instead of 340 s
 NEAR_NLP = False
+# The near-exact pass also prunes by closure (beyond the paper; closure.py) from CLOSURE_LEVELS above the
+# leaves down: an exact dissection's pieces close with the targets' edge vectors and eq. 3's angles, so a
+# node's closure gaps must be what the intervals still to come can fill.  On exact_pair(5, 1)'s tree at 1° (one
+# process, 60 s) it pruned 99.4 % of the nodes two levels above the leaves, whose children had been 46 of the
+# 60 s, and 9 % three levels above (most of those lack a piece or an angle and get the length test only);
+# exact_pair(5, 0) is found in 57 s instead of 196 s.  Two and four levels: 69 and 63 s against three's 63 s
+# (measured before the eq. 3 solve was shared with the closure test, _eq3_and_closure)
+CLOSURE_LEVELS = 3
 
 
 def threshold(tau_min, cap=DEG15):
@@ -201,10 +211,11 @@ def leaf_bound(problem, node, above=None):
 
 def screen_leaf(problem, node, thr, stats, ctx):
     """leaf_bound's result for a complete solution worth eq. 1, or None: its eq. 3 bound is above
-    thr (with pruning) or a piece cannot be a simple counter-clockwise polygon (implausible_pieces)."""
+    thr (with pruning), a piece does not close (ctx["closure"]: closure_possible) or a piece cannot be
+    a simple counter-clockwise polygon (implausible_pieces)."""
     if not ctx["prune"]:
         stats["mip"] += 1
-    elif _eq3_bound(problem, node, thr, stats) is None:
+    elif (_eq3_and_closure if ctx.get("closure") else _eq3_bound)(problem, node, thr, stats) is None:
         return None
     bound = leaf_bound(problem, node, above=thr if ctx["prune"] else None)
     lb, T, angles, thE = bound
@@ -268,9 +279,10 @@ class LeafQueue:
         return lb, node, bound
 
 
-def ordered_children(problem, node, thr, stats, prune):
+def ordered_children(problem, node, thr, stats, prune, closure=False):
     """The children of a node, in expansion order: simplest first; with `prune`, those whose eq. 3
-    bound exceeds thr are left out and the rest go best bound class first, then simplest.
+    bound exceeds thr are left out and the rest go best bound class first, then simplest; with
+    `closure` too, those within CLOSURE_LEVELS of the leaves that cannot close (closure.py).
 
     A test per child is sound (the bound only grows with depth, so a child above thr has no leaf that
     passes the leaf screen) and cheap (orientation_bound_of, ~0.35 ms, where a node's children cost
@@ -280,7 +292,10 @@ def ordered_children(problem, node, thr, stats, prune):
         return sorted(kids, key=simplicity)
     scored = []
     for i, ch in enumerate(kids):
-        lb = _eq3_bound(problem, ch, thr, stats)
+        if closure and ch["depth"] >= problem["M"] - CLOSURE_LEVELS:
+            lb = _eq3_and_closure(problem, ch, thr, stats)
+        else:
+            lb = _eq3_bound(problem, ch, thr, stats)
         if lb is None:
             continue
         scored.append((bound_class(lb), simplicity(ch), i, ch))
@@ -288,9 +303,9 @@ def ordered_children(problem, node, thr, stats, prune):
     return [e[3] for e in scored]
 
 
-def _leaves_under(problem, node, limit, deadline, thr, stats, order):
+def _leaves_under(problem, node, limit, deadline, thr, stats, order, closure=False):
     """Complete, valid solutions under node (topology only; with `order`, ordered_children's eq. 3
-    test at thr too), up to `limit`."""
+    test at thr too, and its closure test with `closure`), up to `limit`."""
     out, stack = [], [node]
     while stack and len(out) < limit and time.monotonic() < deadline:
         n = stack.pop()
@@ -298,13 +313,14 @@ def _leaves_under(problem, node, limit, deadline, thr, stats, order):
             if model.complete_ok(problem, n):
                 out.append(n)
             continue
-        stack.extend(reversed(ordered_children(problem, n, thr, stats, order) if order else model.children(problem, n)))
+        stack.extend(reversed(ordered_children(problem, n, thr, stats, order, closure) if order else model.children(problem, n)))
     return out
 
 
 def _new_stats():
     return {"nodes": 0, "mip": 0, "nlp": 0, "pruned_mip": 0, "pruned_nlp": 0, "leaves": 0,
-            "nlp_skipped": 0, "rejected_overlap": 0, "rejected_shape": 0, "rejected_start": 0, "frontier": 0}
+            "nlp_skipped": 0, "rejected_overlap": 0, "rejected_shape": 0, "rejected_start": 0, "frontier": 0,
+            "pruned_closure": 0}
 
 
 def expand(problem, nodes, ctx):
@@ -364,7 +380,7 @@ def expand(problem, nodes, ctx):
                 drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
-            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until, thr(), stats, order)
+            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until, thr(), stats, order, ctx["closure"])
             if not leaves:
                 return
             if prune_test(problem, n, thr(), stats, policy) is None:
@@ -387,7 +403,7 @@ def expand(problem, nodes, ctx):
         # simplest children first (fewest new intervals, then fewest on the largest piece): long chains
         # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
         # 1 512 complete solutions screened, 13 under 15°, instead of 335 and 2)
-        for ch in ordered_children(problem, n, thr(), stats, order and n["depth"] >= ctx["d1"]):
+        for ch in ordered_children(problem, n, thr(), stats, order and n["depth"] >= ctx["d1"], ctx["closure"]):
             dfs(ch)
 
     for n in nodes:
@@ -403,6 +419,20 @@ def _expand_star(args):
         # nlopt's exceptions carry SWIG objects that cannot be pickled back to the parent,
         # which would hide the worker's error behind a pickling error
         raise RuntimeError("approx search worker failed:\n" + traceback.format_exc()) from None
+
+
+def _eq3_and_closure(problem, node, thr, stats):
+    """_eq3_bound, then closure_possible (counted in stats as pruned_closure), from one eq. 3 solve:
+    the closure test needs its angles."""
+    stats["mip"] += 1
+    eq3 = orientation_angles_of(problem, node, above=thr)
+    if eq3[0] > thr:
+        stats["pruned_mip"] += 1
+        return None
+    if not closure_possible(problem, node, thr, EXACT, eq3):
+        stats["pruned_closure"] += 1
+        return None
+    return eq3[0]
 
 
 def _eq3_bound(problem, node, thr, stats):
@@ -447,15 +477,16 @@ def tree_search(problem, ctx, workers=1, seed=0):
     """The whole schedule for one set of correspondences: with pruning, first the near-exact pass
     (NEAR_EXACT), then, if it found nothing, the paper's. Returns (best solutions, stats)."""
     if not ctx["prune"]:
-        return _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True), workers, seed)
+        return _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True, closure=False), workers, seed)
     t0 = time.monotonic()
     near = min(ctx["deadline"], t0 + NEAR_SHARE * max(0.0, ctx["deadline"] - t0))
-    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True, nlp=NEAR_NLP), workers, seed)
+    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True, nlp=NEAR_NLP,
+                                          closure=True), workers, seed)
     stats["near_exact_seconds"] = round(time.monotonic() - t0, 2)
     stats["near_exact_found"] = bool(sols)
     if sols:
         return sols, stats
-    sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True), workers, seed)
+    sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True, closure=False), workers, seed)
     _add_stats(stats, rest)  # both passes' work
     return sols, stats
 
