@@ -53,10 +53,9 @@ def closure_possible(problem, node, thr, exact, eq3=None):
             if key not in cache:
                 cache[key] = _chains(problem, c, near, n, round(eps, 4) + 1e-4, sl)
             lists.append(cache[key])
-        return _closing_choice(gaps[:, 0] + 1j * gaps[:, 1], tol, lists, room)
+        return _closing_choice(gaps, tol, lists, room)
     lengths = [(_chord_length(problem, c), sl) for c, sl in zip(later, slack)]
-    norms = np.linalg.norm(gaps, axis=1)
-    return _coverable(tuple(float(g) for g in norms), tuple(float(t) for t in tol), lengths, counts, room, not known)
+    return _coverable(tuple(float(g) for g in np.abs(gaps)), tuple(float(t) for t in tol), lengths, counts, room, not known)
 
 
 def _counts(problem, c, room):
@@ -79,7 +78,7 @@ def _slack(problem, c, exact):
 
 def _chord_length(problem, c):
     """The mean net length of c's members."""
-    return float(np.mean([np.linalg.norm(interval_chord(problem, m)[0]) for m in problem["constraints"][c]["members"]]))
+    return float(np.mean([abs(interval_chord(problem, m)[0]) for m in problem["constraints"][c]["members"]]))
 
 
 @functools.lru_cache(maxsize=None)
@@ -102,8 +101,8 @@ def _chains(problem, c, theta, counts, eps, slack):
     root = con["I"]
     other = [m for m in con["members"] if m != root][0]
     a = problem["intervals"][root]["shape"]
-    v = complex(*interval_chord(problem, root)[0])
-    w = complex(*interval_chord(problem, other)[0])
+    v = interval_chord(problem, root)[0]
+    w = interval_chord(problem, other)[0]
     K = len(theta)
     theta = np.asarray(theta, float)
     out = []

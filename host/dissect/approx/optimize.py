@@ -437,9 +437,9 @@ def _node_pair_groups(problem, node):
 
 
 def closure_gaps_of(problem, node, theta, G):
-    """Per piece: its closure gap (the sum of its edge vectors in arrangement 0's frame, each interval
-    taken as its constraint's root targets under its form, for piece angles θ), a NaN row where the
-    rotation rows G leave it undetermined; and the pieces' arc lengths.
+    """Per piece: its closure gap as a complex number (the sum of its edge vectors in arrangement 0's
+    frame, each interval taken as its constraint's root targets under its form, for piece angles θ),
+    NaN where the rotation rows G leave it undetermined; and the pieces' arc lengths.
 
     Undetermined: θ may move along G's null space without changing eq. 3's bound, and a gap that
     moves with it (a piece whose angle no row ties yet) says nothing.  Several discrete optima (wrap
@@ -447,37 +447,42 @@ def closure_gaps_of(problem, node, theta, G):
     K = len(node["pieces"])
     piece = np.array([k for _, k in node["betas"]], int)
     roots = [problem["constraints"][c]["I"] for c, _ in node["betas"]]
-    vec = np.array([interval_chord(problem, i)[0] for i in roots], float).reshape(-1, 2)
     forms = [f[0] for f in node["form"]]
-    vec[[i for i, f in enumerate(forms) if f[1]], 0] *= -1.0
-    vec[[i for i, f in enumerate(forms) if f[0]]] *= -1.0
+    # M_x takes x + iy to -conj; -Rev negates the net vector
+    vec = np.array([(-1 if rev else 1) * (-np.conj(z) if mir else z)
+                    for z, (rev, mir, _) in zip((interval_chord(problem, i)[0] for i in roots), forms)], complex)
     coef = np.array([f[2] for f in forms], float).reshape(len(forms), -1)
     total = np.bincount(piece, weights=[interval_chord(problem, i)[1] for i in roots], minlength=K)
 
     def gaps_at(th):
-        phi = coef @ th
-        c, s = np.cos(phi), np.sin(phi)
-        v = np.zeros((K, 2))
-        np.add.at(v, piece, np.column_stack([c * vec[:, 0] - s * vec[:, 1], s * vec[:, 0] + c * vec[:, 1]]))
+        v = np.zeros(K, complex)
+        np.add.at(v, piece, vec * np.exp(1j * (coef @ th)))
         return v
 
     theta = np.asarray(theta, float)
     gaps = gaps_at(theta)
     _, sv, vt = np.linalg.svd(G, full_matrices=True)
     for n in vt[int(np.sum(sv > 1e-9)):]:
-        gaps[np.any(np.abs(gaps_at(theta + 0.7 * n) - gaps) > 1e-6, axis=1)] = np.nan
+        gaps[np.abs(gaps_at(theta + 0.7 * n) - gaps) > 1e-6] = np.nan
     return gaps, total
 
 
+def interval_targets(problem, i):
+    """Input interval i's target edge vectors, in boundary order."""
+    iv = problem["intervals"][i]
+    e = problem["edges"][iv["shape"]]
+    return e[(iv["start"] + np.arange(iv["len"])) % len(e)]
+
+
 def interval_chord(problem, i):
-    """(net vector, arc length) of input interval i's targets (cached in the problem)."""
+    """(net vector as a complex number, arc length) of input interval i's targets (cached in the problem)."""
     chords = problem.get("_chords")
     if chords is None:
         chords = []
-        for iv in problem["intervals"]:
-            e = problem["edges"][iv["shape"]]
-            t = e[(iv["start"] + np.arange(iv["len"])) % len(e)]
-            chords.append((t.sum(0), float(np.linalg.norm(t, axis=1).sum())))
+        for j in range(len(problem["intervals"])):
+            t = interval_targets(problem, j)
+            net = t.sum(0)
+            chords.append((complex(net[0], net[1]), float(np.linalg.norm(t, axis=1).sum())))
         problem["_chords"] = chords
     return chords[i]
 
@@ -498,9 +503,7 @@ def _member_phase(problem, m, rev, mir):
     cache = problem.setdefault("_member_phase", {})
     key = (m, rev, mir)
     if key not in cache:
-        iv = problem["intervals"][m]
-        e = problem["edges"][iv["shape"]]
-        t = e[(iv["start"] + np.arange(iv["len"])) % len(e)]
+        t = interval_targets(problem, m)
         ph = np.arctan2(t[:, 1], t[:, 0]) - math.pi * (float(rev) + float(mir))
         ph = (1.0 if mir else -1.0) * ph
         cache[key] = ph[::-1].copy() if rev else ph

@@ -38,8 +38,8 @@ import numpy as np
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, place
 from host.dissect.approx.closure import closure_possible
-from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, orientation_angles_of, orientation_bound,
-                                          orientation_bound_of, solve_geometry)
+from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, interval_chord, orientation_angles_of,
+                                          orientation_bound, orientation_bound_of, solve_geometry)
 
 DEG15 = math.radians(15.0)
 # objective (eq. 1, ≥ 0; max angle in radians plus λ·Σ squared edge errors in units of h) at which a
@@ -122,12 +122,8 @@ def l_max_bound(problem):
     fixed bound of 1.25 × the longest arc keeps (5) a relaxation while staying smooth.  Kept in the
     problem: it was 7 % of the eq. 4–5 tests' time."""
     if "_l_max" not in problem:
-        best = 0.0
-        for iv in problem["intervals"]:
-            e = problem["edges"][iv["shape"]]
-            idx = (iv["start"] + np.arange(iv["len"])) % len(e)
-            best = max(best, float(np.linalg.norm(e[idx], axis=1).sum()))
-        problem["_l_max"] = 1.25 * best
+        arcs = (interval_chord(problem, i)[1] for i in range(len(problem["intervals"])))
+        problem["_l_max"] = 1.25 * max(arcs, default=0.0)
     return problem["_l_max"]
 
 
