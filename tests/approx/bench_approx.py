@@ -5,11 +5,14 @@ and the constructed exact pairs K = 3 seed 1 and K = 4 seed 0 through the whole 
 searched with and without the pruning tests (the speed-up, to the exact answer or to the time
 limit: then the ratio is a lower bound); constructed exact pairs K = 2-5 through the whole pipeline
 (correspondence search included); two pairs whose second shape is warped (construct.warp_shape: no
-exact answer, the case of real drawings); the two naturalistic pairs of examples/shapes.  Prints a markdown table and writes out/bench-approx.json.
-Usage: bench_approx.py [--quick] [--workers N] [--natural-time S]
+exact answer, the case of real drawings); the two naturalistic pairs of examples/shapes; classic polygon
+dissections written down by hand (polygon_pairs; --polygons runs only those).  Prints a markdown table and
+writes out/bench-approx.json.
+Usage: bench_approx.py [--quick] [--polygons] [--workers N] [--natural-time S] [--polygon-time S]
 """
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -28,6 +31,23 @@ BAR = {"name": "bar", "outline": np.array([[0, 0], [40, 0], [40, 10], [0, 10]], 
 SQUARE = {"name": "square", "outline": np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float), "holes": []}
 TRUE = [((0, 18, 6), (1, 14, 6), 0.0, False), ((0, 8, 6), (1, 6, 6), 0.0, False),
         ((0, 14, 4), (0, 4, 4), 0.0, False), ((1, 4, 2), (1, 12, 2), 0.0, False)]
+
+
+def polygon(name, pts):
+    return {"name": name, "outline": np.array(pts, float), "holes": []}
+
+
+def polygon_pairs():
+    """Classic straight-edged dissections, written down by hand (not made by construct.py): (name, shapes, K)."""
+    def rect(w, h):
+        return polygon(f"{w:g}x{h:g}", [[0, 0], [w, 0], [w, h], [0, h]])
+    tri = polygon("equilateral", [[0, 0], [60, 0], [30, 30 * math.sqrt(3)]])
+    return [("9 × 4 ↔ 6 × 6 (one-step staircase)", [rect(9, 4), rect(6, 6)], 2),
+            ("12 × 3 ↔ 6 × 6", [rect(12, 3), rect(6, 6)], 2),
+            ("40 × 10 ↔ 20 × 20", [rect(40, 10), rect(20, 20)], 2),
+            ("right triangle 8, 6, 10 ↔ 4 × 6", [polygon("right", [[0, 0], [8, 0], [0, 6]]), rect(4, 6)], 2),
+            ("3 × 2 ↔ square", [rect(3, 2), rect(math.sqrt(6), math.sqrt(6))], 3),
+            ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4)]
 
 
 def run(name, shapes, K, **kw):
@@ -65,8 +85,14 @@ def main():
     ap.add_argument("--pipeline-time", type=float, default=120)
     ap.add_argument("--speedup-time", type=float, default=300)
     ap.add_argument("--k4-time", type=float, default=300)
+    ap.add_argument("--polygon-time", type=float, default=60)
+    ap.add_argument("--polygons", action="store_true", help="only the classic polygon pairs")
     a = ap.parse_args()
     rows, ratios = [], []
+    polygons = [] if a.quick and not a.polygons else [run(name, shapes, K, time_limit=a.polygon_time, workers=a.workers)
+                                                      for name, shapes, K in polygon_pairs()]
+    if a.polygons:
+        return
     ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,
                                                     segments=36, correspondences=[TRUE]))
     if not a.quick:
@@ -104,6 +130,7 @@ def main():
         for x, y, K in (("dog_head", "bone", 6), ("apple", "snake", 6)):
             shapes = [read_shape(ex / f"{x}.json"), read_shape(ex / f"{y}.json")]
             rows.append(run(f"{x}-{y}", shapes, K, time_limit=a.natural_time, workers=a.workers))
+    rows.extend(polygons)
     out = REPO / "out"
     out.mkdir(exist_ok=True)
     (out / "bench-approx.json").write_text(json.dumps(rows, indent=1) + "\n")

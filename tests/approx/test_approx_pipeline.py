@@ -1,11 +1,14 @@
-"""The whole pipeline (§5.1 correspondence search included, nothing given) on a constructed exact pair.
+"""The whole pipeline (§5.1 correspondence search included, nothing given) on constructed exact pairs and a polygon pair.
 
 `exact_pair(2, 1)` is two wavy triangles glued along different edges: a 2-piece dissection of
 the two unions exists exactly.  The correspondence search has to find the boundary intervals
 and their pairing on its own (corners on sample points, equal segment counts for equal arcs),
 then the tree search and eq. 1 have to reproduce both arrangements."""
+import numpy as np
+
 from host.dissect.approx.construct import exact_pair, mirror_shape
-from host.dissect.approx.dissect import dissect
+from host.dissect.approx.dissect import aligned_segments, dissect, interval_limits, polygon_feature
+from host.dissect.approx.shapes import straight_edged
 
 
 def test_whole_pipeline_reproduces_a_constructed_exact_pair():
@@ -29,3 +32,32 @@ def test_allow_flip_solves_a_mirrored_exact_pair():
     assert st["max_angle_error_deg"] < 1.0
     assert st["flipped_pieces"] == [0, 1]
     assert [[p["mirrored"] for p in arr["placements"]] for arr in doc["arrangements"]] == [[False, False], [True, True]]
+
+
+def _rect(name, w, h):
+    return {"name": name, "outline": np.array([[0, 0], [w, 0], [w, h], [0, h]], float), "holes": []}
+
+
+def test_one_step_staircase_is_found_with_the_default_resolution():
+    # 9 × 4 ↔ 6 × 6: two staircase pieces with 2-unit and 3-unit steps.  At the old fixed 96 segments
+    # (h = 0.52) the steps were no whole number of segments and shorter than the minimum interval, so
+    # no partition held the true pairs (no dissection in 60 s); aligned_segments picks 100 (h = 0.5)
+    doc = dissect([_rect("r94", 9, 4), _rect("s6", 6, 6)], 2, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert sum(st["segments"]) == 100
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1
+
+
+def test_polygon_resolution_and_interval_minimum():
+    r94, s6 = _rect("r94", 9, 4)["outline"], _rect("s6", 6, 6)["outline"]
+    assert straight_edged(r94) and not straight_edged(exact_pair(2, seed=1)[0]["outline"])
+    assert aligned_segments([r94, s6]) == 100
+    assert polygon_feature([r94, s6], 0.5) == 4.0  # 6 - 4 = 2 units: the staircase's step
+    wavy = [s["outline"] for s in exact_pair(2, seed=1)[:2]]
+    assert aligned_segments(wavy) == 96 and polygon_feature(wavy, 1.0) is None
+    # the minimum interval comes down to the polygon's feature, never below 2, never up
+    assert interval_limits([52, 48], 2)[0] == 6
+    assert interval_limits([52, 48], 2, feature=4.0)[0] == 4
+    assert interval_limits([52, 48], 2, feature=1.2)[0] == 2
+    assert interval_limits([52, 48], 2, feature=9.0)[0] == 6

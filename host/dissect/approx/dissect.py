@@ -18,8 +18,9 @@ from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs, snap_ends
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, tree_search
-from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas, perimeter,
-                                         points_at, resample_at_corners, segment_counts, shape_doc, subdivide_positions)
+from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, edge_runs, equalise_areas,
+                                         perimeter, points_at, resample_at_corners, segment_counts, shape_doc, straight_edged,
+                                         subdivide_positions)
 from host.errors import InputError, JobFailed
 
 FORMAT = "kerf.approx-dissection/1"
@@ -128,19 +129,63 @@ def equal_parity(counts, arcs, lengths, shared):
     return counts, arcs
 
 
-def interval_limits(counts, K, lmin=None, lmax=None):
-    """Default min/max interval lengths (segments): about K+2 constraints, intervals ½× to 4× the mean.
+SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
+
+
+def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
+    """The search's segment total: for straight-edged polygons (shapes.straight_edged) the total
+    nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
+    number of segments (within `tol` of one), else the nearest at which every edge is, else
+    `segments`.
+
+    Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
+    lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
+    staircase) at 96 segments has h = 0.52: its 2-unit steps are 3.84 segments and no partition
+    holds the true pairs; at 100 (h = 0.5) it is found in 14–17 s.  Outlines with curves keep `segments`."""
+    if not all(straight_edged(o) for o in outlines):
+        return segments
+    runs = np.concatenate([edge_runs(o) for o in outlines])
+    total = sum(perimeter(o) for o in outlines)
+    near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
+    for lengths in (np.r_[runs, runs / 2], runs):
+        for n in near:
+            k = lengths * n / total
+            if np.all(np.abs(k - np.round(k)) <= tol) and np.all(np.round(k) >= 1):
+                return n
+    return segments
+
+
+def interval_limits(counts, K, lmin=None, lmax=None, feature=None):
+    """Default min/max interval lengths (segments): about K+2 constraints, intervals ½× to 4× the mean;
+    for straight-edged polygons the minimum is at most `feature` (polygon_feature).
 
     Why 4×: naturalistic outlines pair a few long arcs (the bone's shaft, the snake's body) with
     many short ones.  At 2.5× the longest interval of dog ↔ bone (K = 6) was 15 segments and
     the best partitions had M = 10–12 constraints; at 4× (24) they have M = 9–11 (apple ↔
     snake: 12–14 → 8–9), the paper's 8–9, and the M = 9 search reaches complete solutions within
     100 s where the M = 11 one reached none.  The exact pairs' best partitions are unchanged
-    (K = 2, 3 seeds 0–9, K = 4 seeds 0–5)."""
+    (K = 2, 3 seeds 0–9, K = 4 seeds 0–5).  Why `feature`: a polygon's cuts meet its edges at
+    differences of edge lengths, often shorter than ½× the mean (9 × 4 ↔ 6 × 6: 2-unit steps, 4
+    segments, where ½× the mean is 6); any shorter minimum lets short-interval partitions crowd
+    out the true one (40 × 10 ↔ 20 × 20 at ¼× the mean, 3 segments: none in 120 s; at 4 or 6
+    found in 12 s)."""
     avg = sum(counts) / (2.0 * (K + 2))
-    lo = lmin or max(2, int(math.floor(avg * 0.5)))
+    lo = max(2, int(math.floor(avg * 0.5)))
+    if feature is not None:
+        lo = max(2, min(lo, int(math.floor(feature + 1e-6))))
+    lo = lmin or lo
     hi = lmax or max(lo + 1, int(math.ceil(avg * 4.0)))
     return lo, max(lo, min(hi, min(counts) - lo))
+
+
+def polygon_feature(outlines, h):
+    """For straight-edged polygons (shapes.straight_edged), the shortest edge or positive difference
+    of two edges' lengths of at least one segment, in segments of length h; None for other outlines."""
+    if not all(straight_edged(o) for o in outlines):
+        return None
+    runs = np.concatenate([edge_runs(o) for o in outlines]) / h
+    diffs = np.abs(runs[:, None] - runs[None, :]).ravel()
+    return float(min(runs.min(), diffs[diffs >= 1.0].min(initial=np.inf)))
 
 
 def edge_weights(weights_doc, shapes, pts_hi):
@@ -175,7 +220,7 @@ def _high_res_x(T_lo, x_lo, T_hi, r):
 
 
 def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, weights=None,
-            segments=96, refine_factor=2, min_width=0.0, prune=True, partitions=4, lmin=None, lmax=None,
+            segments=None, refine_factor=2, min_width=0.0, prune=True, partitions=4, lmin=None, lmax=None,
             node_limit=2_000_000, log=None, correspondences=None):
     """correspondences: optional fixed partitions in search-resolution segments instead of the §5.1
     search — for constructed cases whose answer is known.  Two shapes: lists of pairs
@@ -190,11 +235,12 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     if len(shapes) < 2:
         raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
+    outlines = [s["outline"] for s in scaled]
+    segments = segments or aligned_segments(outlines)
     pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
-    lo, hi = interval_limits(counts, K, lmin, lmax)
-    outlines = [s["outline"] for s in scaled]
+    lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h))
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     if correspondences is not None:

@@ -237,6 +237,25 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     return idx[np.sort(np.array(kept, int))]
 
 
+def straight_edged(pts, max_edges=20):
+    """Whether the closed outline is a polygon of a few straight edges: every vertex is collinear
+    with its neighbours (turns under 0.5°) or a corner (turns more than MIN_CORNER_DEG), and there
+    are at most `max_edges` corners.  Drawn curves have flatter vertices, or many (the bone of
+    examples/shapes, simplified to 0.3 mm, turns 10°–30° at each of its 40 vertices)."""
+    _, turn, _ = vertex_turns(pts)
+    a = np.abs(turn)
+    corner = a > np.radians(MIN_CORNER_DEG)
+    return 3 <= int(corner.sum()) <= max_edges and bool(np.all(corner | (a < np.radians(0.5))))
+
+
+def edge_runs(pts):
+    """Lengths of the straight edges of a straight-edged outline (collinear vertices merged)."""
+    idx, turn, _ = vertex_turns(pts)
+    corners = idx[np.abs(turn) >= np.radians(0.5)]
+    cum = arc_lengths(np.asarray(pts, float))
+    return np.diff(np.r_[cum[corners], cum[corners[0]] + cum[-1]])
+
+
 def arc_counts(pts, n, corners):
     """Segments per corner-to-corner arc (largest remainder), at least one each, summing to n."""
     cum = arc_lengths(np.asarray(pts, float))
