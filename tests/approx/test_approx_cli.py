@@ -102,3 +102,19 @@ def test_svg_and_dxf_readers(tmp_path):
     doc.saveas(dxf)
     d = read_shape(dxf)
     assert Polygon(d["outline"]).area == pytest.approx(400, rel=1e-6)
+
+
+def test_svg_reader_keeps_corners_and_samples_curves(tmp_path):
+    # uniform samples along the whole path used to cut each corner off (a rectangle came back with
+    # eight edges, four of them 0.2 units long)
+    svg = tmp_path / "r.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+                   '<rect x="0" y="0" width="90" height="40"/>'
+                   '<path d="M0,60 L50,60 Q80,80 50,100 L0,100 Z" transform="translate(0,0)"/></svg>')
+    from host.dissect.approx.shapes import _closed_rings_svg
+    rect, mixed = _closed_rings_svg(svg)
+    assert sorted(map(tuple, rect.tolist())) == [(0.0, -40.0), (0.0, 0.0), (90.0, -40.0), (90.0, 0.0)]
+    assert len(mixed) > 20  # the quadratic curve is sampled, its two lines are not
+    assert [0.0, -60.0] in mixed.tolist() and [50.0, -60.0] in mixed.tolist() and [50.0, -100.0] in mixed.tolist()
+    # 50 × 40 plus the curve's bulge, 2/3 × 40 × 15 (a parabola's segment)
+    assert Polygon(mixed).area == pytest.approx(2000 + 400, rel=2e-3)

@@ -16,6 +16,10 @@ from host.fileio import check_format, read_json
 SHAPE_FORMAT = "kerf.shape/1"
 
 
+SVG_STEP = 0.25  # curve sampling step in user units (at most SVG_POINTS points a ring)
+SVG_POINTS = 4000
+
+
 def _closed_rings_svg(path):
     import svgelements as se
 
@@ -31,16 +35,38 @@ def _closed_rings_svg(path):
         if len(p) == 0:
             continue
         for sub in p.as_subpaths():
-            sub = se.Path(sub)
-            length = sub.length(error=1e-4)
-            if not length or length <= 0:
-                continue
-            n = max(16, min(4000, int(length / 0.25)))
-            pts = sub.npoint(np.linspace(0.0, 1.0, n + 1))[:-1]
-            pts = np.asarray(pts, float)
-            pts[:, 1] = -pts[:, 1]  # SVG is y-down; kerf coordinates are y-up
-            rings.append(pts)
+            pts = _svg_ring(se, se.Path(sub))
+            if pts is not None:
+                rings.append(pts)
     return rings
+
+
+def _svg_ring(se, sub):
+    """One closed subpath as points: a straight segment by its start point, a curve sampled about every
+    SVG_STEP.  Why not uniform samples along the whole path: they cut every corner off with a short
+    chamfer, and a rectangle became an octagon whose 0.2-unit edges no dissection of it cuts."""
+    length = sub.length(error=1e-4)
+    if not length or length <= 0:
+        return None
+    step = max(SVG_STEP, length / SVG_POINTS)
+    out = []
+    for seg in sub:
+        if isinstance(seg, se.Move) or seg.start is None or seg.end is None:
+            continue
+        if isinstance(seg, (se.Line, se.Close)):
+            out.append((seg.start.x, seg.start.y))
+            continue
+        k = max(2, int(seg.length(error=1e-4) / step))
+        out.extend((q[0], q[1]) for q in np.asarray(seg.npoint(np.linspace(0.0, 1.0, k, endpoint=False)), float))
+    pts = np.asarray(out, float).reshape(-1, 2)
+    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
+    pts = pts[keep]
+    if len(pts) > 1 and np.linalg.norm(pts[0] - pts[-1]) <= 1e-9:
+        pts = pts[:-1]
+    if len(pts) < 3:
+        return None
+    pts[:, 1] = -pts[:, 1]  # SVG is y-down; kerf coordinates are y-up
+    return pts
 
 
 def _closed_rings_dxf(path):
