@@ -61,3 +61,16 @@ def test_polygon_resolution_and_interval_minimum():
     assert interval_limits([52, 48], 2, feature=4.0)[0] == 4
     assert interval_limits([52, 48], 2, feature=1.2)[0] == 2
     assert interval_limits([52, 48], 2, feature=9.0)[0] == 6
+
+
+def test_right_triangle_and_rectangle_need_the_wider_polygon_screen():
+    # every pairing of straight intervals has Q̄ = 0: the true partition (both legs, the hypotenuse and
+    # the rectangle's side cut in half) is not among the first screen's 32 partitions, only in the
+    # wider §5.1 search's (rank 260 of 401 there); before the screen: no dissection
+    tri = {"name": "right", "outline": np.array([[0, 0], [8, 0], [0, 6]], float), "holes": []}
+    doc = dissect([tri, _rect("r46", 4, 6)], 2, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["correspondence_set"] >= 32
+    screen = [s for s in st["search"] if s["partition"] == "screened (near-exact pass)"]
+    assert screen and screen[0]["count"] > 32

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at
+from host.dissect.approx.shapes import arc_lengths, corner_indices, edge_runs, points_at, straight_edged
 
 
 def edge_vectors(points):
@@ -90,6 +90,37 @@ def boundary_features(edges):
     return out
 
 
+def polygon_ends(edges, tol=0.1):
+    """Where an interval of a straight-edged polygon may end: per shape a boolean array over sample
+    points, True at corners and at whole-segment distances from a corner along its edges that equal an
+    edge, half an edge or the difference of two edges (of any shape); None unless every shape is a
+    straight-edged polygon (shapes.straight_edged).
+
+    Why: on polygons every pairing of straight intervals has Q̄ = 0, so the §5.1 search meets
+    combinatorially many ties and its node limit runs out before the true partition (the right
+    triangle 8, 6, 10 ↔ 4 × 6: not among 362 partitions of a 200 000-node search); an exact dissection
+    of polygons cuts their edges at such lengths (that pair: every cut at a half edge)."""
+    polys = [np.cumsum(e, axis=0) - e[0] for e in edges]
+    if not all(straight_edged(p) for p in polys):
+        return None
+    runs = np.concatenate([edge_runs(p) for p in polys])
+    d = np.concatenate([runs, runs / 2, np.abs(runs[:, None] - runs[None, :]).ravel()])
+    marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol) & (d >= 0.5)]).astype(int))
+    out = []
+    for p in polys:
+        n = len(p)
+        corners = np.sort((corner_indices(p) + 1) % n)  # cumsum point i is sample i+1
+        f = np.zeros(n, bool)
+        f[corners] = True
+        for i, c in enumerate(corners):
+            run = (corners[(i + 1) % len(corners)] - c) % n or n
+            for m in marks[marks < run]:
+                f[(c + m) % n] = True
+                f[(c + run - m) % n] = True
+        out.append(f)
+    return out
+
+
 def loose_ends(features, sa, s, sb, t, L, reversed_):
     """How many of a pair's two end correspondences have a feature on neither side.
 
@@ -114,7 +145,7 @@ def _overlaps(sa, s, L, sb, t, Lb, n):
 
 
 def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15),
-                    end_cost=0.025):
+                    end_cost=0.025, polygon_ends_only=True):
     """All candidate correspondences with normalised incompatibility ≤ cutoff.
 
     The normalisation divides Q̄ by the RMS length of the two intervals' edge vectors
@@ -125,6 +156,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     the near-duplicate suppression."""
     n = [len(e) for e in edges]
     features = boundary_features(edges)
+    ends = polygon_ends(edges) if polygon_ends_only else None
     tables = incompatibility_tables(edges, range(lmin, lmax + 1), allow_flip)
     cands = {}
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
@@ -132,6 +164,9 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
         for (sa, sb), (Q, mirror, _) in per.items():
             rel = Q / (h * np.sqrt(2 * L))
             idx = np.argwhere(rel <= cutoff)
+            if ends is not None and len(idx):
+                fa, fb = ends[sa], ends[sb]
+                idx = idx[fa[idx[:, 0]] & fa[(idx[:, 0] + L) % n[sa]] & fb[idx[:, 1]] & fb[(idx[:, 1] + L) % n[sb]]]
             if len(idx) == 0:
                 continue
             # the angle test of pruning applied to the pair alone: I and Q(Ĩ) share E, so each edge's
@@ -191,7 +226,7 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
                     node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
-                    max_angle=math.radians(15)):
+                    max_angle=math.radians(15), polygon_ends_only=True):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
@@ -207,7 +242,8 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
-    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost, max_angle=max_angle)
+    cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost, max_angle=max_angle,
+                            polygon_ends_only=polygon_ends_only)
     seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []

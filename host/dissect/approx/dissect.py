@@ -17,7 +17,7 @@ from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs, snap_ends
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
-from host.dissect.approx.search import EXACT, tree_search
+from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, edge_runs, equalise_areas,
                                          perimeter, points_at, resample_at_corners, segment_counts, shape_doc, straight_edged,
                                          subdivide_positions)
@@ -129,6 +129,11 @@ def equal_parity(counts, arcs, lengths, shared):
     return counts, arcs
 
 
+# partitions the §5.1 search keeps for straight-edged polygons, all screened by the near-exact pass: on polygons
+# every pairing of straight intervals has Q̄ = 0, and the right triangle 8, 6, 10 ↔ 4 × 6's true partition
+# ranks 260th of 401 among the ties
+POLYGON_PARTITIONS = 512
+POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-node §5.1 search)
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
@@ -141,7 +146,7 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
     staircase) at 96 segments has h = 0.52: its 2-unit steps are 3.84 segments and no partition
-    holds the true pairs; at 100 (h = 0.5) it is found in 14–17 s.  Outlines with curves keep `segments`."""
+    holds the true pairs; at 100 (h = 0.5) it is found.  Outlines with curves keep `segments`."""
     if not all(straight_edged(o) for o in outlines):
         return segments
     runs = np.concatenate([edge_runs(o) for o in outlines])
@@ -243,6 +248,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h))
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
+    polygon_search = False
     if correspondences is not None:
         if len(shapes) > 2:
             parts = correspondences
@@ -254,13 +260,24 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         # the best partitions of the shipped naturalistic pairs do with interval_limits').  Each
         # constraint costs 0.3 h on top of its Q̄ (a typical good pair's Q̄ on a naturalistic pair):
         # ΣQ̄ alone favours many short intervals, and every constraint deepens the tree search.
-        # Interval ends then move off the sample grid (snap_ends) and the partitions are ranked again
-        pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                node_limit=20000, pair_cost=0.3)
-        snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
-        order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
-        pair_parts = [snapped[i][1] for i in order]
-        positions = [snapped[i][0] for i in order]
+        # Interval ends then move off the sample grid (snap_ends) and the partitions are ranked again.
+        # Straight-edged polygons (polygon_search) keep their ends on the grid (aligned_segments put the
+        # corners there) and keep more partitions, all screened by the near-exact pass (below)
+        polygon_search = prune and all(straight_edged(o) for o in outlines)
+        pairs = []
+        if polygon_search:
+            pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
+                                    keep=POLYGON_SCREEN * partitions, node_limit=20000)
+            polygon_search = bool(pairs)  # none with its ends where polygon cuts fall (correspond.polygon_ends)
+        if polygon_search:
+            pair_parts, positions = pairs, [grid] * len(pairs)
+        else:
+            pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
+                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False)
+            snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
+            order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
+            pair_parts = [snapped[i][1] for i in order]
+            positions = [snapped[i][0] for i in order]
     else:
         parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions,
                                       allow_flip=allow_flip)
@@ -275,25 +292,74 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     ctx = {"prune": prune, "h": h, "outlines": outlines, "keep": 4,
            "node_limit": node_limit, "leaf_limit": 2000, "frontier_limit": 20000}
     found, all_stats = [], []
-    for pi, part in enumerate(parts):
+
+    def search(pi, until, passes=("near", "paper"), keep_stats=True):
+        """tree_search on partition pi until `until`; True when it found an exact dissection."""
         now = time.monotonic()
-        if now > deadline:
-            break
-        share = (deadline - now) / (len(parts) - pi)
-        problem = model.make_problem([edge_vectors(p) / h for p in points[pi]], part, K, allow_flip=allow_flip)
-        sols, st = tree_search(problem, dict(ctx, deadline=now + share, points_low=points[pi]), workers=workers,
-                               seed=seed)
+        problem = model.make_problem([edge_vectors(p) / h for p in points[pi]], parts[pi], K, allow_flip=allow_flip)
+        sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=workers,
+                               seed=seed, passes=passes)
         st["partition"] = pi
         st["M"] = problem["M"]
         st["seconds"] = round(time.monotonic() - now, 2)
-        all_stats.append(st)
+        if keep_stats:
+            all_stats.append(st)
         if log:
-            log(f"correspondences {pi}: M={problem['M']} stats={st} best="
+            log(f"correspondences {pi} ({'+'.join(passes)}): M={problem['M']} stats={st} best="
                 f"{math.degrees(sols[0]['err']) if sols else None}")
-        for s in sols:
-            found.append((s["obj"], s["err"], pi, problem, s))
-        if any(s["obj"] < EXACT for s in sols):
-            break  # an exact dissection: no other set of correspondences can do better
+        for sol in sols:
+            found.append((sol["obj"], sol["err"], pi, problem, sol))
+        return any(sol["obj"] < EXACT for sol in sols)
+
+    exact = False
+    if polygon_search:
+        # the near-exact pass screens every partition in rank order for NEAR_SHARE of the time, each for at most
+        # 1/8 of what is left (a wrong partition's tree is mostly exhausted in under 0.5 s); when the first
+        # POLYGON_SCREEN × partitions hold no exact answer, a wider §5.1 search adds up to POLYGON_PARTITIONS
+        # more.  The paper's pass then runs on the best `partitions`.
+        near_end = t0 + NEAR_SHARE * time_limit
+        screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
+
+        def screen(first):
+            for pi in range(first, len(parts)):
+                now = time.monotonic()
+                if now > near_end:
+                    return False
+                hit = search(pi, now + (near_end - now) / min(8, len(parts) - pi), ("near",), keep_stats=pi < partitions)
+                screened["count"] += 1
+                screened["seconds"] = round(screened["seconds"] + time.monotonic() - now, 2)
+                if hit:
+                    return True
+            return False
+
+        exact = screen(0)
+        if not exact and time.monotonic() < near_end:
+            seen = {frozenset((q[0], q[1]) for q in pp) for pp in pair_parts}
+            more = [pp for pp in best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
+                                                 pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
+                                                 max_partners=16)
+                    if frozenset((q[0], q[1]) for q in pp) not in seen]
+            first = len(parts)
+            pair_parts.extend(more)
+            positions.extend([grid] * len(more))
+            points.extend([[points_at(o, u) for o, u in zip(outlines, grid)]] * len(more))
+            parts.extend(groups_from_pairs(pp, [edge_vectors(p) / h for p in points[0]] if allow_flip else None)
+                         for pp in more)
+            exact = screen(first)
+        all_stats.append(screened)
+        for pi in range(0 if exact else min(partitions, len(parts))):
+            now = time.monotonic()
+            if now > deadline:
+                break
+            if search(pi, now + (deadline - now) / (min(partitions, len(parts)) - pi), ("paper",)):
+                break
+    else:
+        for pi in range(len(parts)):
+            now = time.monotonic()
+            if now > deadline:
+                break
+            if search(pi, now + (deadline - now) / (len(parts) - pi)):
+                break  # an exact dissection: no other set of correspondences can do better
     if not found:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s)")
     found.sort(key=lambda f: (f[0], f[1], f[2]))

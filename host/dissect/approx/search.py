@@ -469,19 +469,23 @@ def frontier(problem, depth, deadline, limit, prune=False, stats=None, cap=DEG15
     return level
 
 
-def tree_search(problem, ctx, workers=1, seed=0):
+def tree_search(problem, ctx, workers=1, seed=0, passes=("near", "paper")):
     """The whole schedule for one set of correspondences: with pruning, first the near-exact pass
-    (NEAR_EXACT), then, if it found nothing, the paper's. Returns (best solutions, stats)."""
+    (NEAR_EXACT), then, if it found nothing, the paper's; `passes` may name one of them alone (the
+    near pass then gets the whole time).  Returns (best solutions, stats)."""
     if not ctx["prune"]:
         return _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True, closure=False), workers, seed)
-    t0 = time.monotonic()
-    near = min(ctx["deadline"], t0 + NEAR_SHARE * max(0.0, ctx["deadline"] - t0))
-    sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True, nlp=NEAR_NLP,
-                                          closure=True), workers, seed)
-    stats["near_exact_seconds"] = round(time.monotonic() - t0, 2)
-    stats["near_exact_found"] = bool(sols)
-    if sols:
-        return sols, stats
+    stats = {}
+    if "near" in passes:
+        t0 = time.monotonic()
+        near = ctx["deadline"] if "paper" not in passes else min(ctx["deadline"],
+                                                                 t0 + NEAR_SHARE * max(0.0, ctx["deadline"] - t0))
+        sols, stats = _schedule(problem, dict(ctx, deadline=near, cap=NEAR_EXACT, order_children=True, nlp=NEAR_NLP,
+                                              closure=True), workers, seed)
+        stats["near_exact_seconds"] = round(time.monotonic() - t0, 2)
+        stats["near_exact_found"] = bool(sols)
+        if sols or "paper" not in passes:
+            return sols, stats
     sols, rest = _schedule(problem, dict(ctx, cap=DEG15, order_children=False, nlp=True, closure=False), workers, seed)
     _add_stats(stats, rest)  # both passes' work
     return sols, stats
