@@ -3,7 +3,11 @@
 `dissect(shapes, K, ...)` takes checked shape dicts (see shapes.py) and returns the
 kerf.approx-dissection/1 document plus the pictures' panels.  Each two-shape partition moves its
 interval ends off the sample grid (correspond.snap_ends) and gets its own samples: a shape's
-samples are arc positions along its outline, one set per partition.  Search runs at a low
+samples are arc positions along its outline, one set per partition.  Straight-edged polygons are
+searched differently (beyond the paper, whose inputs are drawings): a resolution that puts their
+corners and half edges on samples (aligned_segments), interval ends only where polygon cuts fall
+(correspond.polygon_ends) and on the grid, and many partitions screened by the near-exact pass for an
+exact answer before the paper's pass (POLYGON_PARTITIONS).  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
