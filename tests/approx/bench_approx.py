@@ -92,7 +92,7 @@ def main():
     polygons = [] if a.quick and not a.polygons else [run(name, shapes, K, time_limit=a.polygon_time, workers=a.workers)
                                                       for name, shapes, K in polygon_pairs()]
     if a.polygons:
-        return
+        return report(polygons, [], "bench-approx-polygons.json")
     ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,
                                                     segments=36, correspondences=[TRUE]))
     if not a.quick:
@@ -131,16 +131,22 @@ def main():
             shapes = [read_shape(ex / f"{x}.json"), read_shape(ex / f"{y}.json")]
             rows.append(run(f"{x}-{y}", shapes, K, time_limit=a.natural_time, workers=a.workers))
     rows.extend(polygons)
+    report(rows, ratios, "bench-approx.json")
+
+
+def report(rows, ratios, name):
+    """out/<name> and the markdown tables."""
     out = REPO / "out"
     out.mkdir(exist_ok=True)
-    (out / "bench-approx.json").write_text(json.dumps(rows, indent=1) + "\n")
+    (out / name).write_text(json.dumps(rows, indent=1) + "\n")
     print("\n| case | K | IoU (A, B) | max angle ° | wall s |\n|---|---|---|---|---|")
     for r in rows:
         iou = ", ".join(f"{v:.3f}" for v in r["iou"]) if "iou" in r else "— (" + r["failed"][:60] + ")"
         ang = f"{r['max_angle_deg']:.2f}" if "max_angle_deg" in r else "—"
         print(f"| {r['case']} | {r['K']} | {iou} | {ang} | {r['wall_s']} |")
-    print("\n| pruning speed-up: tree | with s | without s | without / with |\n|---|---|---|---|")
-    for name, ratio, p, q in ratios:
+    if ratios:
+        print("\n| pruning speed-up: tree | with s | without s | without / with |\n|---|---|---|---|")
+    for case, ratio, p, q in ratios:
         def cell(r):
             return f"{r['wall_s']}" + (f" ({r['max_angle_deg']:.2f}°)" if "max_angle_deg" in r else " (none found)")
         if "iou" in p and "iou" in q:
@@ -149,7 +155,7 @@ def main():
             r = f"≥ {ratio:.1f}× (without pruning: none within its time limit)"
         else:
             r = "— (the pruned search found none)"
-        print(f"| {name} | {cell(p)} | {cell(q)} | {r} |")
+        print(f"| {case} | {cell(p)} | {cell(q)} | {r} |")
 
 
 if __name__ == "__main__":

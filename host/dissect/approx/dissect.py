@@ -138,6 +138,9 @@ def equal_parity(counts, arcs, lengths, shared):
 # ranks 260th of 401 among the ties
 POLYGON_PARTITIONS = 512
 POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-node §5.1 search)
+# the wider §5.1 search (200 000 nodes) takes about 20 s and does not watch the clock: it starts only with at least
+# this much of the near-exact share left (3 × 2 ↔ square with a 60 s limit: it started late and the run took 78.5 s)
+POLYGON_WIDER_SECONDS = 25.0
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
@@ -337,7 +340,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             return False
 
         exact = screen(0)
-        if not exact and time.monotonic() < near_end:
+        if not exact and near_end - time.monotonic() >= POLYGON_WIDER_SECONDS:
             seen = {frozenset((q[0], q[1]) for q in pp) for pp in pair_parts}
             more = [pp for pp in best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                                  pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
