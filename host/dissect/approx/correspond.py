@@ -16,7 +16,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from host.dissect.approx.shapes import arc_lengths, corner_indices, edge_runs, points_at, straight_edged
+from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at, polygon_edge_lengths
 
 
 def edge_vectors(points):
@@ -101,9 +101,9 @@ def polygon_ends(edges, tol=0.1):
     triangle 8, 6, 10 ↔ 4 × 6: not among 362 partitions of a 200 000-node search); an exact dissection
     of polygons cuts their edges at such lengths (that pair: every cut at a half edge)."""
     polys = [np.cumsum(e, axis=0) - e[0] for e in edges]
-    if not all(straight_edged(p) for p in polys):
+    runs = polygon_edge_lengths(polys)
+    if runs is None:
         return None
-    runs = np.concatenate([edge_runs(p) for p in polys])
     d = np.concatenate([runs, runs / 2, np.abs(runs[:, None] - runs[None, :]).ravel()])
     marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol) & (d >= 0.5)]).astype(int))
     out = []

@@ -22,9 +22,9 @@ from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs, snap_ends
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
-from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, edge_runs, equalise_areas,
-                                         perimeter, points_at, resample_at_corners, segment_counts, shape_doc, straight_edged,
-                                         subdivide_positions)
+from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
+                                         perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
+                                         shape_doc, subdivide_positions)
 from host.errors import InputError, JobFailed
 
 FORMAT = "kerf.approx-dissection/1"
@@ -154,9 +154,9 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
     staircase) at 96 segments has h = 0.52: its 2-unit steps are 3.84 segments and no partition
     holds the true pairs; at 100 (h = 0.5) it is found.  Outlines with curves keep `segments`."""
-    if not all(straight_edged(o) for o in outlines):
+    runs = polygon_edge_lengths(outlines)
+    if runs is None:
         return segments
-    runs = np.concatenate([edge_runs(o) for o in outlines])
     total = sum(perimeter(o) for o in outlines)
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
     for lengths in (np.r_[runs, runs / 2], runs):
@@ -193,9 +193,10 @@ def interval_limits(counts, K, lmin=None, lmax=None, feature=None):
 def polygon_feature(outlines, h):
     """For straight-edged polygons (shapes.straight_edged), the shortest edge or positive difference
     of two edges' lengths of at least one segment, in segments of length h; None for other outlines."""
-    if not all(straight_edged(o) for o in outlines):
+    runs = polygon_edge_lengths(outlines)
+    if runs is None:
         return None
-    runs = np.concatenate([edge_runs(o) for o in outlines]) / h
+    runs = runs / h
     diffs = np.abs(runs[:, None] - runs[None, :]).ravel()
     return float(min(runs.min(), diffs[diffs >= 1.0].min(initial=np.inf)))
 
@@ -270,7 +271,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         # Interval ends then move off the sample grid (snap_ends) and the partitions are ranked again.
         # Straight-edged polygons (polygon_search) keep their ends on the grid (aligned_segments put the
         # corners there) and keep more partitions, all screened by the near-exact pass (below)
-        polygon_search = prune and all(straight_edged(o) for o in outlines)
+        polygon_search = prune and polygon_edge_lengths(outlines) is not None
         pairs = []
         if polygon_search:
             pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
@@ -290,9 +291,12 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                                       allow_flip=allow_flip)
         positions = [grid] * len(parts)
     points = [[points_at(o, u) for o, u in zip(outlines, pos)] for pos in positions]
+
+    def groups(pp, pts):
+        return groups_from_pairs(pp, [edge_vectors(p) / h for p in pts] if allow_flip else None)
+
     if pair_parts is not None:
-        parts = [groups_from_pairs(pp, [edge_vectors(p) / h for p in pts] if allow_flip else None)
-                 for pp, pts in zip(pair_parts, points)]
+        parts = [groups(pp, pts) for pp, pts in zip(pair_parts, points)]
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
@@ -349,9 +353,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             first = len(parts)
             pair_parts.extend(more)
             positions.extend([grid] * len(more))
-            points.extend([[points_at(o, u) for o, u in zip(outlines, grid)]] * len(more))
-            parts.extend(groups_from_pairs(pp, [edge_vectors(p) / h for p in points[0]] if allow_flip else None)
-                         for pp in more)
+            points.extend([points[0]] * len(more))  # every polygon partition has its ends on the grid
+            parts.extend(groups(pp, points[0]) for pp in more)
             exact = screen(first)
         all_stats.append(screened)
         for pi in range(0 if exact else min(partitions, len(parts))):

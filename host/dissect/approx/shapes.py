@@ -282,6 +282,14 @@ def edge_runs(pts):
     return np.diff(np.r_[cum[corners], cum[corners[0]] + cum[-1]])
 
 
+def polygon_edge_lengths(outlines):
+    """Every outline's edge lengths (edge_runs), concatenated, when all are straight-edged polygons;
+    None otherwise (the inputs that the polygon search of dissect.py and correspond.py is for)."""
+    if not all(straight_edged(o) for o in outlines):
+        return None
+    return np.concatenate([edge_runs(o) for o in outlines])
+
+
 def arc_counts(pts, n, corners):
     """Segments per corner-to-corner arc (largest remainder), at least one each, summing to n."""
     cum = arc_lengths(np.asarray(pts, float))
