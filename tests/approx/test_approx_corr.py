@@ -121,6 +121,25 @@ def test_naturalistic_pair_gets_partitions_with_few_constraints():
     assert all((c == 1).all() for c in covered)  # a partition: every segment exactly once
 
 
+def test_the_partition_search_stops_at_its_deadline():
+    # the wider polygon search's 200 000 nodes took 85 s on a parallelogram ↔ rectangle and did not watch the
+    # clock, so a 60 s run took 123 s
+    import time
+
+    scaled, _ = equalise_areas([BAR, SQUARE])
+    pts, h, _ = discretise(scaled, 96)
+    edges = [edge_vectors(p) / h for p in pts]
+    lo, hi = interval_limits([len(p) for p in pts], 3)
+    kw = dict(max_pairs=8, keep=64, node_limit=200_000, pair_cost=0.3, polygon_ends_only=False)
+    t0 = time.monotonic()
+    unlimited = best_partitions(edges, lo, hi, 1.0, **kw)
+    whole = time.monotonic() - t0
+    t0 = time.monotonic()
+    cut = best_partitions(edges, lo, hi, 1.0, deadline=t0 + 0.05 * whole, **kw)
+    assert whole > 1.0 and time.monotonic() - t0 < 0.5 * whole
+    assert unlimited and cut  # what it found by then
+
+
 def _searched_partitions(K, seed, keep):
     """exact_pair(K, seed) at the search resolution: (outlines, sample arc positions, samples, h, best partitions)."""
     from host.dissect.approx.shapes import arc_positions

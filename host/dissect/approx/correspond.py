@@ -12,6 +12,7 @@ min_θ Σ|a - e^{iθ}b|² = Σ|a|² + Σ|b|² - 2|Σ a·conj(b)|.
 import heapq
 import itertools
 import math
+import time
 
 import numpy as np
 from scipy.optimize import minimize
@@ -226,7 +227,7 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
                     node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
-                    max_angle=math.radians(15), polygon_ends_only=True):
+                    max_angle=math.radians(15), polygon_ends_only=True, deadline=None):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
@@ -239,6 +240,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     or circular boundaries, where every pairing has Q̄ = 0; `end_cost` per pair end anchored at
     no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
     the shapes' corners determine.
+    The search stops at `deadline` (time.monotonic()) if it is given and passed first.
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
@@ -322,6 +324,8 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
 
     def rec(cost, origin0):
         state["nodes"] += 1
+        if state["nodes"] % 256 == 0 and deadline is not None and time.monotonic() > deadline:
+            state["limit"] = state["share"] = 0
         if state["nodes"] > state["limit"]:
             return
         starts = run_starts(origin0)
@@ -359,11 +363,11 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
                 if state["nodes"] > state["limit"]:
                     break
     # each origin gets its share of the node budget, so a poor first origin cannot starve the others
-    share = max(1, node_limit // lmax)
+    state["share"] = max(1, node_limit // lmax)
     for o in range(0, -lmax, -1):
         origin0 = o % n[0]
         state["nodes"] = 0
-        state["limit"] = share
+        state["limit"] = state["share"]
         rec(0.0, origin0)
     out = sorted(((-c, i, p) for c, i, p in best))
     # remove duplicates (the same partition found from different origins)

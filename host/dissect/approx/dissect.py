@@ -138,8 +138,9 @@ def equal_parity(counts, arcs, lengths, shared):
 # ranks 260th of 401 among the ties
 POLYGON_PARTITIONS = 512
 POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-node §5.1 search)
-# the wider §5.1 search (200 000 nodes) takes about 20 s and does not watch the clock: it starts only with at least
-# this much of the near-exact share left (3 × 2 ↔ square with a 60 s limit: it started late and the run took 78.5 s)
+# the wider §5.1 search (200 000 nodes) takes about 20 s on the bench's polygons (85 s on a parallelogram ↔ rectangle)
+# and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
+# square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
 POLYGON_WIDER_SECONDS = 25.0
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
@@ -275,13 +276,13 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         pairs = []
         if polygon_search:
             pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
-                                    keep=POLYGON_SCREEN * partitions, node_limit=20000)
+                                    keep=POLYGON_SCREEN * partitions, node_limit=20000, deadline=deadline)
             polygon_search = bool(pairs)  # none with its ends where polygon cuts fall (correspond.polygon_ends)
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
         else:
             pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False)
+                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False, deadline=deadline)
             snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
             order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
             pair_parts = [snapped[i][1] for i in order]
@@ -348,7 +349,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             seen = {frozenset((q[0], q[1]) for q in pp) for pp in pair_parts}
             more = [pp for pp in best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                                  pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
-                                                 max_partners=16)
+                                                 max_partners=16, deadline=near_end)
                     if frozenset((q[0], q[1]) for q in pp) not in seen]
             first = len(parts)
             pair_parts.extend(more)
