@@ -38,7 +38,8 @@ def polygon(name, pts):
 
 
 def polygon_pairs():
-    """Classic straight-edged dissections, written down by hand (not made by construct.py): (name, shapes, K)."""
+    """Classic straight-edged dissections, written down by hand, and construct.py's pairs with straight edges:
+    (name, shapes, K)."""
     def rect(w, h):
         return polygon(f"{w:g}x{h:g}", [[0, 0], [w, 0], [w, h], [0, h]])
     tri = polygon("equilateral", [[0, 0], [60, 0], [30, 30 * math.sqrt(3)]])
@@ -47,7 +48,9 @@ def polygon_pairs():
             ("40 × 10 ↔ 20 × 20", [rect(40, 10), rect(20, 20)], 2),
             ("right triangle 8, 6, 10 ↔ 4 × 6", [polygon("right", [[0, 0], [8, 0], [0, 6]]), rect(4, 6)], 2),
             ("3 × 2 ↔ square", [rect(3, 2), rect(math.sqrt(6), math.sqrt(6))], 3),
-            ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4)]
+            ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4),
+            ("straight triangles, exact_pair K=3 seed 0 (amp=0)", list(exact_pair(3, 0, amp=0.0)[:2]), 3),
+            ("straight triangles, exact_pair K=4 seed 0 (amp=0)", list(exact_pair(4, 0, amp=0.0)[:2]), 4)]
 
 
 def run(name, shapes, K, **kw):

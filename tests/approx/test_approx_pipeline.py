@@ -5,6 +5,7 @@ the two unions exists exactly.  The correspondence search has to find the bounda
 and their pairing on its own (corners on sample points, equal segment counts for equal arcs),
 then the tree search and eq. 1 have to reproduce both arrangements."""
 import numpy as np
+import pytest
 
 from host.dissect.approx.construct import exact_pair, mirror_shape
 from host.dissect.approx.dissect import aligned_segments, dissect, interval_limits, polygon_feature
@@ -74,3 +75,27 @@ def test_right_triangle_and_rectangle_need_the_wider_polygon_screen():
     assert st["correspondence_set"] >= 32
     screen = [s for s in st["search"] if s["partition"] == "screened (near-exact pass)"]
     assert screen and screen[0]["count"] > 32
+
+
+def test_shallow_polygon_corners_are_corners():
+    # straight triangles glued edge to edge (exact_pair with amp=0) meet the outline at corners of
+    # 2.8°–26°: under 30° corner_indices found none of them, so no sample sat on them and no pair was exact
+    from host.dissect.approx.shapes import corner_indices, vertex_turns
+
+    a = exact_pair(3, seed=1, amp=0.0)[0]["outline"]
+    turns = np.degrees(np.abs(vertex_turns(a)[1]))
+    assert turns.min() < 3.0 and straight_edged(a)
+    assert len(corner_indices(a)) == len(a)
+    # a drawn outline keeps the old rule: its flat vertices are no corners
+    wavy = exact_pair(3, seed=1)[0]["outline"]
+    assert not straight_edged(wavy) and len(corner_indices(wavy)) < len(wavy) // 4
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_straight_edged_exact_pair_of_three_pieces(seed):
+    # before: seed 0 no dissection in 90 s, seed 1 IoU 0.77 / 0.78 at 12.3°
+    a, b, _ = exact_pair(3, seed=seed, amp=0.0)
+    doc = dissect([a, b], 3, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1

@@ -213,6 +213,7 @@ CORNER_TURN_DEG = 30.0  # a vertex turning more than this is a corner whatever i
 CORNER_GAP = 1.0 / 16
 MIN_CORNER_DEG = 10.0  # flatter corners: a wave vertex next to one turns as much (its place is not determined),
 #                        and cut off inside a segment it costs at most half its turn on that segment
+COLLINEAR_DEG = 0.5  # a polygon vertex turning less is on a straight edge (shapes.straight_edged)
 
 
 def vertex_turns(pts):
@@ -244,6 +245,10 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     idx, turn, dual = vertex_turns(pts)
     if len(idx) < 3:
         return np.zeros(0, int)
+    if straight_edged(pts):
+        # every vertex of a polygon that turns is a corner: its edges meet there whatever the angle (a
+        # shallow 20° corner of straight triangles glued edge to edge, missed, put no sample on it)
+        min_turn_deg = min(min_turn_deg, COLLINEAR_DEG)
     density = turn / dual
     jump = np.abs(turn - dual * 0.5 * (np.roll(density, 1) + np.roll(density, -1)))
     cand = (jump > 0.5 * np.abs(turn)) & (np.abs(turn) > np.radians(MIN_CORNER_DEG))
@@ -264,20 +269,21 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
 
 
 def straight_edged(pts, max_edges=20):
-    """Whether the closed outline is a polygon of a few straight edges: every vertex is collinear
-    with its neighbours (turns under 0.5°) or a corner (turns more than MIN_CORNER_DEG), and there
-    are at most `max_edges` corners.  Drawn curves have flatter vertices, or many (the bone of
-    examples/shapes, simplified to 0.3 mm, turns 10°–30° at each of its 40 vertices)."""
+    """Whether the closed outline is a polygon of a few straight edges: 3 to `max_edges` vertices
+    turn (by COLLINEAR_DEG or more; the rest are collinear with their neighbours), at least 3 of them
+    by more than MIN_CORNER_DEG.  Drawn curves have many turning vertices (the bone of examples/shapes,
+    simplified to 0.3 mm, turns 10°–30° at each of its 40 vertices).  Shallow corners count: straight
+    triangles glued edge to edge meet the outline at corners of 2°–10°."""
     _, turn, _ = vertex_turns(pts)
     a = np.abs(turn)
-    corner = a > np.radians(MIN_CORNER_DEG)
-    return 3 <= int(corner.sum()) <= max_edges and bool(np.all(corner | (a < np.radians(0.5))))
+    corner = a >= np.radians(COLLINEAR_DEG)
+    return 3 <= int(corner.sum()) <= max_edges and int((a > np.radians(MIN_CORNER_DEG)).sum()) >= 3
 
 
 def edge_runs(pts):
     """Lengths of the straight edges of a straight-edged outline (collinear vertices merged)."""
     idx, turn, _ = vertex_turns(pts)
-    corners = idx[np.abs(turn) >= np.radians(0.5)]
+    corners = idx[np.abs(turn) >= np.radians(COLLINEAR_DEG)]
     cum = arc_lengths(np.asarray(pts, float))
     return np.diff(np.r_[cum[corners], cum[corners[0]] + cum[-1]])
 
