@@ -47,6 +47,7 @@ def polygon_pairs():
             ("12 × 3 ↔ 6 × 6", [rect(12, 3), rect(6, 6)], 2),
             ("40 × 10 ↔ 20 × 20", [rect(40, 10), rect(20, 20)], 2),
             ("right triangle 8, 6, 10 ↔ 4 × 6", [polygon("right", [[0, 0], [8, 0], [0, 6]]), rect(4, 6)], 2),
+            ("right trapezoid ↔ 10 × 1.5", [polygon("trapezoid", [[0, 0], [6, 0], [4, 3], [0, 3]]), rect(10, 1.5)], 2),
             ("3 × 2 ↔ square", [rect(3, 2), rect(math.sqrt(6), math.sqrt(6))], 3),
             ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4),
             ("straight triangles, exact_pair K=3 seed 0 (amp=0)", list(exact_pair(3, 0, amp=0.0)[:2]), 3),

@@ -99,3 +99,14 @@ def test_straight_edged_exact_pair_of_three_pieces(seed):
     st = doc["stats"]
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 0.1
+
+
+def test_right_trapezoid_and_rectangle_with_a_slanted_edge():
+    # the √13 slanted edge makes no segment total align every edge and half edge; at the old fallback
+    # of 96 no dissection in 60 s.  At 79 all but it and the 0.75 halves are whole: cut at half height,
+    # the top turned 180° about the slanted edge's middle
+    trap = {"name": "trap", "outline": np.array([[0, 0], [6, 0], [4, 3], [0, 3]], float), "holes": []}
+    flat = _rect("r10", 10, 1.5)
+    assert aligned_segments([trap["outline"], flat["outline"]]) == 79
+    doc = dissect([trap, flat], 2, time_limit=120, seed=0, workers=1)
+    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]

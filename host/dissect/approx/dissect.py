@@ -142,30 +142,43 @@ POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-nod
 # and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
 # square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
 POLYGON_WIDER_SECONDS = 25.0
+# aligned_segments' last resort needs this share of the edges and half edges whole: fewer is chance (straight
+# triangles of random lengths: 2–4 of 20; 3 × 2 ↔ square 8 of 16), and the count would move for nothing; the right
+# trapezoid of aligned_segments has 10 of 16
+MOSTLY_WHOLE = 0.6
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
 def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     """The search's segment total: for straight-edged polygons (shapes.straight_edged) the total
     nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
-    number of segments (within `tol` of one), else the nearest at which every edge is, else
+    number of segments (within `tol` of one), else the nearest at which every edge is, else the
+    nearest at which the most edges and half edges are, if that is at least MOSTLY_WHOLE of them, else
     `segments`.
 
     Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
     staircase) at 96 segments has h = 0.52: its 2-unit steps are 3.84 segments and no partition
-    holds the true pairs; at 100 (h = 0.5) it is found.  Outlines with curves keep `segments`."""
+    holds the true pairs; at 100 (h = 0.5) it is found.  One slanted edge of irrational length makes
+    no total align them all (a right trapezoid (0,0), (6,0), (4,3), (0,3) ↔ 10 × 1.5: at 96 no dissection
+    in 60 s; at 79, where all but the slanted edge and the 0.75 halves are whole, exact in 6.9 s); its own
+    count need not be whole, only equal to its partner's (discretise).  Outlines with curves keep `segments`."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return segments
     total = sum(perimeter(o) for o in outlines)
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
-    for lengths in (np.r_[runs, runs / 2], runs):
+    lengths = np.r_[runs, runs / 2]
+    whole = {}
+    for part in (lengths, runs):
         for n in near:
-            k = lengths * n / total
-            if np.all(np.abs(k - np.round(k)) <= tol) and np.all(np.round(k) >= 1):
+            k = part * n / total
+            ok = (np.abs(k - np.round(k)) <= tol) & (np.round(k) >= 1)
+            if ok.all():
                 return n
-    return segments
+            whole.setdefault(n, int(ok.sum()))
+    best = max(near, key=lambda n: whole[n])  # `near` is in order of preference: the first of the most
+    return best if whole[best] >= MOSTLY_WHOLE * len(lengths) else segments
 
 
 def interval_limits(counts, K, lmin=None, lmax=None, feature=None):
