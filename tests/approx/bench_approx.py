@@ -44,6 +44,7 @@ def polygon_pairs():
         return polygon(f"{w:g}x{h:g}", [[0, 0], [w, 0], [w, h], [0, h]])
     tri = polygon("equilateral", [[0, 0], [60, 0], [30, 30 * math.sqrt(3)]])
     return [("9 × 4 ↔ 6 × 6 (one-step staircase)", [rect(9, 4), rect(6, 6)], 2),
+            ("16 × 9 ↔ 12 × 12 (two-step staircase)", [rect(16, 9), rect(12, 12)], 2),
             ("12 × 3 ↔ 6 × 6", [rect(12, 3), rect(6, 6)], 2),
             ("40 × 10 ↔ 20 × 20", [rect(40, 10), rect(20, 20)], 2),
             ("right triangle 8, 6, 10 ↔ 4 × 6", [polygon("right", [[0, 0], [8, 0], [0, 6]]), rect(4, 6)], 2),

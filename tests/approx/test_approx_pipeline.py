@@ -110,3 +110,11 @@ def test_right_trapezoid_and_rectangle_with_a_slanted_edge():
     assert aligned_segments([trap["outline"], flat["outline"]]) == 79
     doc = dissect([trap, flat], 2, time_limit=120, seed=0, workers=1)
     assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+
+
+def test_two_step_staircase_needs_chains_of_six():
+    # 16 × 9 ↔ 12 × 12: each of the two steps is glued to the next in a chain of 6 intervals; with chains
+    # of at most 4 the search returned an approximation (IoU 0.891) instead
+    doc = dissect([_rect("r169", 16, 9), _rect("s12", 12, 12)], 2, time_limit=120, seed=0, workers=1)
+    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1
