@@ -157,7 +157,9 @@ def test_sim_disconnect_the_host_loses_the_link_and_a_new_port_appears(square_jo
         with pytest.raises(MachineFault, match="(?i)lost|write failed|stopped answering"):
             send(square_job, cell.port, tmp_path, sim=cell)
         deadline = time.monotonic() + 10
-        while not cell.relay.connected and time.monotonic() < deadline:
+        # the cell records the undo just after plugging the relay back in: wait for both (waiting for the
+        # link alone failed 1 run in 5 on the record)
+        while not (cell.relay.connected and len(cell.events) >= 2) and time.monotonic() < deadline:
             time.sleep(0.02)
         # plugged back in: a new pty (the kernel may hand out the freed number again), and the
         # stable link follows it
