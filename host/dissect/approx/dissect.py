@@ -142,7 +142,7 @@ POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-nod
 # and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
 # square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
 POLYGON_WIDER_SECONDS = 25.0
-# intervals per connection constraint in the polygon search with two pieces (model.make_problem's max_chain, 4
+# intervals per connection constraint in the polygon search with two pieces (model.MAX_CHAIN = 4
 # elsewhere): a staircase of n steps glues each step to the next in a chain of 2n + 2 (16 × 9 ↔ 12 × 12, two
 # steps: at 4 an approximation of 0.891 IoU in 60 s, at 6 exact in 4.7 s).  Not with more pieces: the straight
 # exact_pair(4, 0) took 3.9 s at 4 and was not found in 60 s at 6
@@ -327,7 +327,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         """tree_search on partition pi until `until`; True when it found an exact dissection."""
         now = time.monotonic()
         problem = model.make_problem([edge_vectors(p) / h for p in points[pi]], parts[pi], K, allow_flip=allow_flip,
-                                     max_chain=POLYGON_MAX_CHAIN if polygon_search and K == 2 else 4)
+                                     max_chain=POLYGON_MAX_CHAIN if polygon_search and K == 2 else model.MAX_CHAIN)
         sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=workers,
                                seed=seed, passes=passes)
         st["partition"] = pi

@@ -89,7 +89,10 @@ def group_beta_count(n_members, A):
     return (n_members - 2) // (A - 2)
 
 
-def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, max_chain=4):
+MAX_CHAIN = 4  # intervals of one connection constraint (make_problem's default)
+
+
+def make_problem(edges, groups, K, allow_flip=False, interval_limit_factor=4, max_chain=MAX_CHAIN):
     """edges: list of A (n_a, 2) arrays; groups: correspond.py groups
     {"members": [{"shape", "start", "len", "rev", "mir"}, …], "q": Q̄} (the first member is the root;
     a member marked "either" may also be reconstructed with both flags toggled, i.e. mirrored the

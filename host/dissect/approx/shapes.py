@@ -245,7 +245,7 @@ def corner_indices(pts, min_turn_deg=CORNER_TURN_DEG, max_corners=None):
     idx, turn, dual = vertex_turns(pts)
     if len(idx) < 3:
         return np.zeros(0, int)
-    if straight_edged(pts):
+    if _few_turns(turn):
         # every vertex of a polygon that turns is a corner: its edges meet there whatever the angle (a
         # shallow 20° corner of straight triangles glued edge to edge, missed, put no sample on it)
         min_turn_deg = min(min_turn_deg, COLLINEAR_DEG)
@@ -274,7 +274,11 @@ def straight_edged(pts, max_edges=20):
     by more than MIN_CORNER_DEG.  Drawn curves have many turning vertices (the bone of examples/shapes,
     simplified to 0.3 mm, turns 10°–30° at each of its 40 vertices).  Shallow corners count: straight
     triangles glued edge to edge meet the outline at corners of 2°–10°."""
-    _, turn, _ = vertex_turns(pts)
+    return _few_turns(vertex_turns(pts)[1], max_edges)
+
+
+def _few_turns(turn, max_edges=20):
+    """straight_edged from the outline's vertex turns (radians)."""
     a = np.abs(turn)
     corner = a >= np.radians(COLLINEAR_DEG)
     return 3 <= int(corner.sum()) <= max_edges and int((a > np.radians(MIN_CORNER_DEG)).sum()) >= 3
