@@ -234,3 +234,25 @@ def test_eq3_cycle_lower_bound_never_exceeds_the_mip():
         checked += 1
     assert checked > 100
     assert tight > 0.5 * checked
+
+
+def test_arrangement_report_survives_a_piece_that_geos_cannot_buffer():
+    # a 3 × 2 ↔ square leaf's start geometry: buffer(0) of its second piece is an invalid MultiPolygon
+    # and the union raised GEOSException, which ended the whole search (bench, 2026-12-18)
+    import json
+
+    from shapely.ops import unary_union
+
+    from host.dissect.approx.assemble import _cleaned, arrangement_report
+
+    with open(os.path.join(os.path.dirname(__file__), "data", "geos_invalid_buffer.json")) as f:
+        doc = json.load(f)
+    raw = [Polygon(p) for p in doc["pieces"]]
+    cleaned = [_cleaned(p) for p in raw]
+    assert all(c.is_valid for c in cleaned)
+    assert unary_union(cleaned).area > 0
+    pieces = [{"local": np.array(p)} for p in doc["pieces"]]
+    placements = [[{"piece": k, "angle_deg": 0.0, "offset": [0.0, 0.0], "mirrored": False} for k in range(len(pieces))]]
+    simple, rep = arrangement_report(pieces, placements, [doc["target"]])
+    assert not simple  # the pieces overlap themselves: a leaf to reject, not a crash
+    assert 0.0 < rep[0]["iou"] < 0.5 and rep[0]["overlap_fraction"] > 0.0

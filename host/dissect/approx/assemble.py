@@ -8,6 +8,7 @@ external intervals' ends lying on the target's boundary points they reconstruct.
 import math
 
 import numpy as np
+from shapely import make_valid
 from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
@@ -129,12 +130,20 @@ def placed_polygon(local, placement):
     return q @ _rot(math.radians(placement["angle_deg"])).T + np.asarray(placement["offset"], float)
 
 
+def _cleaned(poly):
+    """The polygon's area as a valid geometry: buffer(0), or make_valid where GEOS's buffer(0) of a
+    self-overlapping piece is itself invalid (seen on a 3 × 2 ↔ square leaf: a MultiPolygon whose
+    union raised 'unable to assign free hole to a shell' and ended the search)."""
+    out = poly.buffer(0)
+    return out if out.is_valid else make_valid(poly)
+
+
 def arrangement_report(pieces, arrangements, target_outlines):
     """IoU with each target, overlap area fraction, and whether every piece is a simple polygon."""
     simple = all(Polygon(p["local"]).is_valid and Polygon(p["local"]).area > 0 for p in pieces)
     stats = []
     for alpha, pl in enumerate(arrangements):
-        polys = [Polygon(placed_polygon(pieces[p["piece"]]["local"], p)).buffer(0) for p in pl]
+        polys = [_cleaned(Polygon(placed_polygon(pieces[p["piece"]]["local"], p))) for p in pl]
         union = unary_union(polys)
         tgt = Polygon(target_outlines[alpha]).buffer(0)
         inter = union.intersection(tgt).area
