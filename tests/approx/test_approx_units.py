@@ -243,12 +243,12 @@ def test_arrangement_report_survives_a_piece_that_geos_cannot_buffer():
 
     from shapely.ops import unary_union
 
-    from host.dissect.approx.assemble import _cleaned, arrangement_report
+    from host.dissect.approx.assemble import arrangement_report, cleaned_polygon
 
     with open(os.path.join(os.path.dirname(__file__), "data", "geos_invalid_buffer.json")) as f:
         doc = json.load(f)
     raw = [Polygon(p) for p in doc["pieces"]]
-    cleaned = [_cleaned(p) for p in raw]
+    cleaned = [cleaned_polygon(p) for p in raw]
     assert all(c.is_valid for c in cleaned)
     assert unary_union(cleaned).area > 0
     pieces = [{"local": np.array(p)} for p in doc["pieces"]]

@@ -130,7 +130,7 @@ def placed_polygon(local, placement):
     return q @ _rot(math.radians(placement["angle_deg"])).T + np.asarray(placement["offset"], float)
 
 
-def _cleaned(poly):
+def cleaned_polygon(poly):
     """The polygon's area as a valid geometry: buffer(0), or make_valid where GEOS's buffer(0) of a
     self-overlapping piece is itself invalid (seen on a 3 × 2 ↔ square leaf: a MultiPolygon whose
     union raised 'unable to assign free hole to a shell' and ended the search)."""
@@ -143,7 +143,7 @@ def arrangement_report(pieces, arrangements, target_outlines):
     simple = all(Polygon(p["local"]).is_valid and Polygon(p["local"]).area > 0 for p in pieces)
     stats = []
     for alpha, pl in enumerate(arrangements):
-        polys = [_cleaned(Polygon(placed_polygon(pieces[p["piece"]]["local"], p))) for p in pl]
+        polys = [cleaned_polygon(Polygon(placed_polygon(pieces[p["piece"]]["local"], p))) for p in pl]
         union = unary_union(polys)
         tgt = Polygon(target_outlines[alpha]).buffer(0)
         inter = union.intersection(tgt).area

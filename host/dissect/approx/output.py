@@ -6,7 +6,7 @@ from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
 from host import draw
-from host.dissect.approx.assemble import placed_polygon
+from host.dissect.approx.assemble import cleaned_polygon, placed_polygon
 from host.fileio import write_json
 from host.pieces import piece, pieces_doc
 
@@ -32,8 +32,8 @@ def suggestion_panels(doc):
     panels = []
     for arr in doc["arrangements"]:
         tgt = doc["targets"][arr["target"]]["outline"]
-        union = unary_union([Polygon(placed_polygon(local[pl["piece"]], pl)).buffer(0) for pl in arr["placements"]])
-        rings = [g.exterior.coords for g in getattr(union, "geoms", [union])]
+        union = unary_union([cleaned_polygon(Polygon(placed_polygon(local[pl["piece"]], pl))) for pl in arr["placements"]])
+        rings = [g.exterior.coords for g in getattr(union, "geoms", [union]) if g.geom_type == "Polygon"]
         panel = [draw.Shape(tgt, fill=(225, 225, 225), stroke=(90, 90, 90))]
         panel += [draw.Shape([list(c) for c in r], fill=None, stroke=(220, 0, 0), stroke_width=2.0, closed=True)
                   for r in rings]
