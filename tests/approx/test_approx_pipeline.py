@@ -4,6 +4,8 @@
 the two unions exists exactly.  The correspondence search has to find the boundary intervals
 and their pairing on its own (corners on sample points, equal segment counts for equal arcs),
 then the tree search and eq. 1 have to reproduce both arrangements."""
+import math
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,72 @@ def test_two_step_staircase_needs_chains_of_six():
     doc = dissect([_rect("r169", 16, 9), _rect("s12", 12, 12)], 2, time_limit=120, seed=0, workers=1)
     assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
     assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
+def test_grid_edges_are_the_commensurable_ones():
+    from host.dissect.approx.shapes import grid_edges
+
+    r = math.sqrt(2)
+    # triangle (0,0), (4,0), (2,2) and parallelogram (0,0), (4,0), (5,1), (1,1): the √2 edges are the larger class
+    assert grid_edges([4, 2 * r, 2 * r, 4, r, 4, r]).tolist() == [False, True, True, False, True, False, True]
+    assert grid_edges([9, 4, 9, 4, 6, 6, 6, 6]).all()
+    assert grid_edges([6, math.sqrt(13), 4, 3, 10, 1.5, 10, 1.5]).tolist() == [True, False] + [True] * 6
+    assert grid_edges([3.17, 5.23, 3.17, 4.4]) is None  # equal lengths alone are no grid
+
+
+def _iso_and_parallelogram():
+    tri = {"name": "iso", "outline": np.array([[0, 0], [4, 0], [2, 2]], float), "holes": []}
+    par = {"name": "par", "outline": np.array([[0, 0], [4, 0], [5, 1], [1, 1]], float), "holes": []}
+    return tri, par
+
+
+def test_edges_off_the_grid_get_an_even_count():
+    from host.dissect.approx.dissect import discretise
+
+    tri, par = _iso_and_parallelogram()
+    n = aligned_segments([tri["outline"], par["outline"]])
+    _, _, arcs = discretise([tri, par], n)
+    # the 4-unit edges are 16.98 segments at this total: 17 put no sample at the middle where the cut meets them
+    assert n == 87 and [int(c) for c in arcs[0]] == [16, 12, 12] and [int(c) for c in arcs[1]] == [16, 6, 16, 6]
+
+
+def test_isosceles_triangle_and_parallelogram_are_cut_at_an_edge_middle():
+    # the top of the triangle turned half a turn about a leg's middle; before even_off_grid: no dissection in 60 s
+    tri, par = _iso_and_parallelogram()
+    doc = dissect([tri, par], 2, time_limit=120, seed=0, workers=1)
+    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
+def _pairs_at(shapes, spec):
+    """Correspondences given as arc positions ((shape, from, to), (shape, from, _)), as dissect's
+    `correspondences` in samples of the resolution dissect picks for these shapes."""
+    from host.dissect.approx.dissect import discretise
+    from host.dissect.approx.shapes import arc_lengths
+
+    n = aligned_segments([s["outline"] for s in shapes])
+    pts, _, _ = discretise(shapes, n)
+    cum = [arc_lengths(p) for p in pts]  # sample i at cum[i]; cum[-1] the perimeter
+
+    def at(s, u):
+        return int(np.argmin(np.abs(cum[s][:-1] - u % cum[s][-1])))
+
+    out = []
+    for (a, u0, u1), (b, v0, _) in spec:
+        i, L = at(a, u0), (at(a, u1) - at(a, u0)) % len(pts[a])
+        out.append(((a, i, L), (b, at(b, v0), L), 0.0, False))
+    return n, out
+
+
+def test_isosceles_triangle_and_rectangle_with_the_true_correspondences():
+    # three pieces: cut at half height, the top halves turned about the legs' middles.  The legs (16.7
+    # segments) had 17 and the halves 8 and 9: 0.940 / 0.965 IoU.  The §5.1 search does not find these
+    # correspondences (rank 2 780 of 7 430 partitions, every pair Q̄ = 0): docs/performance.md
+    tri = {"name": "iso", "outline": np.array([[0, 0], [4, 0], [2, 2]], float), "holes": []}
+    flat = _rect("r41", 4, 1)
+    r = math.sqrt(2)
+    spec = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + r), (0, 4 + r, 0)), ((0, 4 + 2 * r, 4 + 3 * r), (0, 4 + 3 * r, 0)),
+            ((1, 4, 5), (1, 9, 0)), ((1, 5, 6), (1, 6, 0)), ((1, 7, 8), (1, 8, 0))]
+    n, pairs = _pairs_at([tri, flat], spec)
+    doc = dissect([tri, flat], 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
+    assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]

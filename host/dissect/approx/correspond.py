@@ -17,7 +17,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from host.dissect.approx.shapes import arc_lengths, corner_indices, points_at, polygon_edge_lengths
+from host.dissect.approx.shapes import arc_lengths, corner_indices, grid_edges, points_at, polygon_edge_lengths
 
 
 def edge_vectors(points):
@@ -105,19 +105,31 @@ def polygon_ends(edges, tol=0.1):
     runs = polygon_edge_lengths(polys)
     if runs is None:
         return None
+    corners = [np.sort((corner_indices(p) + 1) % len(p)) for p in polys]  # cumsum point i is sample i+1
+    arcs = [[(cs[(i + 1) % len(cs)] - c) % len(p) or len(p) for i, c in enumerate(cs)] for cs, p in zip(corners, polys)]
+    lengths = [[float(np.linalg.norm(e[(c + np.arange(r)) % len(e)], axis=1).sum()) for c, r in zip(cs, rs)]
+               for e, cs, rs in zip(edges, corners, arcs)]
+    grid = grid_edges(np.concatenate(lengths))
+    off = np.zeros(sum(len(r) for r in arcs), bool) if grid is None else ~grid
+    if off.any():
+        # edges off the grid have even counts (dissect.even_off_grid), which moved the segment length: the grid
+        # edges' lengths are whole in their counts, no longer in units of it
+        runs = np.concatenate([np.asarray(r, float) for r in arcs])[~off]
+        tol = 0.0
     d = np.concatenate([runs, runs / 2, np.abs(runs[:, None] - runs[None, :]).ravel()])
-    marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol) & (d >= 0.5)]).astype(int))
-    out = []
-    for p in polys:
+    marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol + 1e-9) & (d >= 0.5)]).astype(int))
+    out, k = [], 0
+    for p, cs, rs in zip(polys, corners, arcs):
         n = len(p)
-        corners = np.sort((corner_indices(p) + 1) % n)  # cumsum point i is sample i+1
         f = np.zeros(n, bool)
-        f[corners] = True
-        for i, c in enumerate(corners):
-            run = (corners[(i + 1) % len(corners)] - c) % n or n
+        f[cs] = True
+        for c, run in zip(cs, rs):
             for m in marks[marks < run]:
                 f[(c + m) % n] = True
                 f[(c + run - m) % n] = True
+            if off[k] and run % 2 == 0:
+                f[(c + run // 2) % n] = True  # the middle of an edge off the grid (dissect.even_off_grid)
+            k += 1
         out.append(f)
     return out
 

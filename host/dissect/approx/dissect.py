@@ -23,7 +23,7 @@ from host.dissect.approx.correspond import best_group_partitions, best_partition
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
-                                         perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
+                                         grid_edges, perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
                                          shape_doc, subdivide_positions)
 from host.errors import InputError, JobFailed
 
@@ -38,6 +38,8 @@ def discretise(shapes, segments):
     counts = segment_counts(shapes, segments)
     h0 = sum(perimeter(s["outline"]) for s in shapes) / sum(counts)
     arcs, lengths, shared = shared_arc_counts([s["outline"] for s in shapes], counts, h0)
+    if polygon_edge_lengths([s["outline"] for s in shapes]) is not None:
+        arcs, shared = even_off_grid(arcs, lengths, shared)
     counts, arcs = equal_parity(counts, arcs, lengths, shared)
     res = [resample_at_corners(s["outline"], n, counts=a) for s, n, a in zip(shapes, counts, arcs)]
     pts = [p for p, _ in res]
@@ -79,6 +81,40 @@ def shared_arc_counts(outlines, counts, h, tol=0.35):
             group = []
         group.append(item)
     return out, [None if ls is None else ls / h for ls in per_shape], shared
+
+
+def even_off_grid(arcs, lengths, shared):
+    """Polygon arc counts with an even count for every edge off the segment grid (shapes.grid_edges), so
+    that its middle is a sample; those arcs are marked shared, so that equal_parity moves another.
+
+    Why: such an edge is cut only at its middle by an exact dissection (a piece turned half a turn
+    about it), and an odd count gives the halves unequal counts.  The triangle (0,0), (4,0), (2,2) ↔ the
+    parallelogram (0,0), (4,0), (5,1), (1,1) (K = 2): at 87 segments the 4-unit edges, off the grid of the
+    √2 ones, had 17 and no dissection was found in 60 s; at 16, exact in 1.6 s.  Given the true
+    correspondences the triangle ↔ 4 × 1 (K = 3) solved to 0.940/0.965 IoU with 17-segment legs and
+    exactly with 16.  An odd count goes to the even one nearer its arcs' mean length, one decision per
+    count, so arcs of one count (shared_arc_counts gives equal arcs one) keep one.  `lengths` in segments."""
+    flat = [(a, l) for a, l in zip(arcs, lengths) if a is not None]
+    if not flat:
+        return arcs, shared
+    a_all = np.concatenate([a for a, _ in flat])
+    l_all = np.concatenate([l for _, l in flat])
+    grid = grid_edges(l_all)
+    if grid is None or grid.all():
+        return arcs, shared
+    odd = ~grid & (a_all % 2 == 1)
+    new = {int(c): max(2, int(c) + (1 if l_all[odd & (a_all == c)].mean() > c else -1)) for c in np.unique(a_all[odd])}
+    out, keep, k = [], [], 0
+    for a, sh in zip(arcs, shared):
+        if a is None:
+            out.append(a)
+            keep.append(sh)
+            continue
+        off = ~grid[k:k + len(a)]
+        out.append(np.array([new.get(int(c), int(c)) if o else int(c) for c, o in zip(a, off)], dtype=a.dtype))
+        keep.append(sh | off)
+        k += len(a)
+    return out, keep
 
 
 def equal_parity(counts, arcs, lengths, shared):
@@ -171,6 +207,9 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return segments
+    grid = grid_edges(runs)
+    if grid is not None:
+        runs = runs[grid]  # the others get even counts (even_off_grid): their middles are samples
     total = sum(perimeter(o) for o in outlines)
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
     lengths = np.r_[runs, runs / 2]

@@ -292,6 +292,45 @@ def edge_runs(pts):
     return np.diff(np.r_[cum[corners], cum[corners[0]] + cum[-1]])
 
 
+def grid_edges(lengths, max_den=12, rtol=1e-6):
+    """Which polygon edges share the segment grid: the largest class of edges whose lengths are
+    small-integer multiples of one another (ratio p/q, q ≤ max_den), or None when no class holds two
+    different lengths (then no grid is assumed and every edge counts as on it).
+
+    Why: an exact dissection of polygons cuts an edge at sums and differences of the lengths
+    commensurable with it, and an incommensurable edge (the legs of (0,0), (4,0), (2,2) against its
+    4-unit base) only at its middle; a segment total can make the one kind whole, and the other is
+    only ever whole by chance (at 87 segments the legs are 12.01 and the base 16.98: its middle,
+    where the parallelogram (0,0), (4,0), (5,1), (1,1) is cut, fell between samples).  Equal lengths
+    alone (glued edges of construct.py's straight triangles) are no grid: their ratios are all 1."""
+    x = np.asarray(lengths, float)
+    n = len(x)
+    parent = list(range(n))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            r = x[i] / x[j]
+            q = np.arange(1, max_den + 1)
+            if np.any(np.abs(r * q - np.round(r * q)) <= rtol * r * q):
+                parent[root(i)] = root(j)
+    labels = np.array([root(i) for i in range(n)])
+    best = None
+    for c in np.unique(labels):
+        members = labels == c
+        if len(np.unique(np.round(x[members] / x[members].max(), 9))) < 2:
+            continue
+        key = (int(members.sum()), float(x[members].sum()))
+        if best is None or key > best[0]:
+            best = (key, members)
+    return None if best is None else best[1]
+
+
 def polygon_edge_lengths(outlines):
     """Every outline's edge lengths (edge_runs), concatenated, when all are straight-edged polygons;
     None otherwise (the inputs that the polygon search of dissect.py and correspond.py is for)."""
