@@ -189,3 +189,13 @@ def test_isosceles_triangle_and_rectangle_with_the_true_correspondences():
     n, pairs = _pairs_at([tri, flat], spec)
     doc = dissect([tri, flat], 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
     assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+
+
+def test_parallelogram_and_rectangle():
+    # (0,0), (6,0), (8,3), (2,3) ↔ 6 × 3: the slanted √13 edges made no segment total align every edge, and the
+    # total picked for them (124) left the vertical cut off the grid: no dissection in 60 s.  With the segment
+    # total for the 6- and 3-unit edges alone (shapes.grid_edges) it is found
+    par = {"name": "par", "outline": np.array([[0, 0], [6, 0], [8, 3], [2, 3]], float), "holes": []}
+    doc = dissect([par, _rect("r63", 6, 3)], 2, time_limit=120, seed=0, workers=1)
+    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1
