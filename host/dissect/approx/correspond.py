@@ -94,8 +94,9 @@ def boundary_features(edges):
 def polygon_ends(edges, tol=0.1):
     """Where an interval of a straight-edged polygon may end: per shape a boolean array over sample
     points, True at corners and at whole-segment distances from a corner along its edges that equal an
-    edge, half an edge or the difference of two edges (of any shape); None unless every shape is a
-    straight-edged polygon (shapes.straight_edged).
+    edge, half an edge or the difference of two edges (of any shape; with edges off the segment grid,
+    shapes.grid_edges, the grid edges' counts), and at the middle of every edge off that grid; None unless
+    every shape is a straight-edged polygon (shapes.straight_edged).
 
     Why: on polygons every pairing of straight intervals has Q̄ = 0, so the §5.1 search meets
     combinatorially many ties and its node limit runs out before the true partition (the right

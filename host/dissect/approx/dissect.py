@@ -195,7 +195,8 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
     number of segments (within `tol` of one), else the nearest at which every edge is, else the
     nearest at which the most edges and half edges are, if that is at least MOSTLY_WHOLE of them, else
-    `segments`.
+    `segments`.  Only the grid edges count (shapes.grid_edges): the others get even counts
+    (even_off_grid).
 
     Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step

@@ -313,11 +313,11 @@ def grid_edges(lengths, max_den=12, rtol=1e-6):
             i = parent[i]
         return i
 
+    q = np.arange(1, max_den + 1)
     for i in range(n):
         for j in range(i + 1, n):
-            r = x[i] / x[j]
-            q = np.arange(1, max_den + 1)
-            if np.any(np.abs(r * q - np.round(r * q)) <= rtol * r * q):
+            rq = x[i] / x[j] * q
+            if np.any(np.abs(rq - np.round(rq)) <= rtol * rq):
                 parent[root(i)] = root(j)
     labels = np.array([root(i) for i in range(n)])
     best = None
