@@ -199,3 +199,16 @@ def test_parallelogram_and_rectangle():
     doc = dissect([par, _rect("r63", 6, 3)], 2, time_limit=120, seed=0, workers=1)
     assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
     assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
+def test_right_trapezoid_turned_about_its_slanted_edges_middle():
+    # (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2: the corner triangle turned half a turn about the √8 edge's middle.
+    # The minimum interval came from 3 − 2√2 (2 segments), a difference of incommensurable edges, and the
+    # true pair of the rectangle's right side was 16th of 24 partners, past the 16 the wider screen tried
+    trap = {"name": "trap", "outline": np.array([[0, 0], [4, 0], [2, 2], [0, 2]], float), "holes": []}
+    flat = _rect("r32", 3, 2)
+    n = aligned_segments([trap["outline"], flat["outline"]])
+    h = (4 + 2 * math.sqrt(2) + 2 + 2 + 10) / n  # both perimeters over the segment total
+    assert polygon_feature([trap["outline"], flat["outline"]], h) > 5.0  # one unit, not 3 − 2√2 (1.03)
+    doc = dissect([trap, flat], 2, time_limit=120, seed=0, workers=1)
+    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]

@@ -178,6 +178,10 @@ POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-nod
 # and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
 # square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
 POLYGON_WIDER_SECONDS = 25.0
+# partners tried per interval in the wider search: every straight pairing has Q̄ = 0, so partners tie and the true
+# one may sit far down the list (the right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2: 16th of 24 from one side,
+# 14th from the other; at 16 the true partition was not among 1 774 partitions of 2 000 000 nodes, at 24 it ranks 4th)
+POLYGON_PARTNERS = 24
 # intervals per connection constraint in the polygon search with two pieces (model.MAX_CHAIN = 4
 # elsewhere): a staircase of n steps glues each step to the next in a chain of 2n + 2 (16 × 9 ↔ 12 × 12, two
 # steps: at 4 an approximation of 0.891 IoU in 60 s, at 6 exact in 4.7 s).  Not with more pieces: the straight
@@ -251,13 +255,21 @@ def interval_limits(counts, K, lmin=None, lmax=None, feature=None):
 
 def polygon_feature(outlines, h):
     """For straight-edged polygons (shapes.straight_edged), the shortest edge or positive difference
-    of two edges' lengths of at least one segment, in segments of length h; None for other outlines."""
+    of two edges' lengths of at least one segment, in segments of length h; None for other outlines.
+    Differences are taken between grid edges only (shapes.grid_edges), and an edge off the grid counts
+    with its half, where it is cut (even_off_grid): the difference of incommensurable lengths is no cut.
+    The right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2 (K = 2): 3 − 2√2 made the minimum interval 2
+    segments and the true partition was not among 276; with 6 (one unit) it is found."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return None
     runs = runs / h
+    grid = grid_edges(runs)
+    off = runs[~grid] / 2 if grid is not None else np.zeros(0)
+    if grid is not None:
+        runs = runs[grid]
     diffs = np.abs(runs[:, None] - runs[None, :]).ravel()
-    return float(min(runs.min(), diffs[diffs >= 1.0].min(initial=np.inf)))
+    return float(min(runs.min(), off.min(initial=np.inf), diffs[diffs >= 1.0].min(initial=np.inf)))
 
 
 def edge_weights(weights_doc, shapes, pts_hi):
@@ -408,7 +420,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             seen = {frozenset((q[0], q[1]) for q in pp) for pp in pair_parts}
             more = [pp for pp in best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                                  pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
-                                                 max_partners=16, deadline=near_end)
+                                                 max_partners=POLYGON_PARTNERS, deadline=near_end)
                     if frozenset((q[0], q[1]) for q in pp) not in seen]
             first = len(parts)
             pair_parts.extend(more)
