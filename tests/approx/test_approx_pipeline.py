@@ -37,8 +37,12 @@ def test_allow_flip_solves_a_mirrored_exact_pair():
     assert [[p["mirrored"] for p in arr["placements"]] for arr in doc["arrangements"]] == [[False, False], [True, True]]
 
 
+def _poly(name, pts):
+    return {"name": name, "outline": np.array(pts, float), "holes": []}
+
+
 def _rect(name, w, h):
-    return {"name": name, "outline": np.array([[0, 0], [w, 0], [w, h], [0, h]], float), "holes": []}
+    return _poly(name, [[0, 0], [w, 0], [w, h], [0, h]])
 
 
 def test_one_step_staircase_is_found_with_the_default_resolution():
@@ -70,7 +74,7 @@ def test_right_triangle_and_rectangle_need_the_wider_polygon_screen():
     # every pairing of straight intervals has Q̄ = 0: the true partition (both legs, the hypotenuse and
     # the rectangle's side cut in half) is not among the first screen's 32 partitions, only in the
     # wider §5.1 search's (rank 260 of 401 there); before the screen: no dissection
-    tri = {"name": "right", "outline": np.array([[0, 0], [8, 0], [0, 6]], float), "holes": []}
+    tri = _poly("right", [[0, 0], [8, 0], [0, 6]])
     doc = dissect([tri, _rect("r46", 4, 6)], 2, time_limit=120, seed=0, workers=1)
     st = doc["stats"]
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
@@ -107,7 +111,7 @@ def test_right_trapezoid_and_rectangle_with_a_slanted_edge():
     # the √13 slanted edge makes no segment total align every edge and half edge; at the old fallback
     # of 96 no dissection in 60 s.  At 79 all but it and the 0.75 halves are whole: cut at half height,
     # the top turned 180° about the slanted edge's middle
-    trap = {"name": "trap", "outline": np.array([[0, 0], [6, 0], [4, 3], [0, 3]], float), "holes": []}
+    trap = _poly("trap", [[0, 0], [6, 0], [4, 3], [0, 3]])
     flat = _rect("r10", 10, 1.5)
     assert aligned_segments([trap["outline"], flat["outline"]]) == 79
     doc = dissect([trap, flat], 2, time_limit=120, seed=0, workers=1)
@@ -134,8 +138,8 @@ def test_grid_edges_are_the_commensurable_ones():
 
 
 def _iso_and_parallelogram():
-    tri = {"name": "iso", "outline": np.array([[0, 0], [4, 0], [2, 2]], float), "holes": []}
-    par = {"name": "par", "outline": np.array([[0, 0], [4, 0], [5, 1], [1, 1]], float), "holes": []}
+    tri = _poly("iso", [[0, 0], [4, 0], [2, 2]])
+    par = _poly("par", [[0, 0], [4, 0], [5, 1], [1, 1]])
     return tri, par
 
 
@@ -181,7 +185,7 @@ def test_isosceles_triangle_and_rectangle_with_the_true_correspondences():
     # three pieces: cut at half height, the top halves turned about the legs' middles.  The legs (16.7
     # segments) had 17 and the halves 8 and 9: 0.940 / 0.965 IoU.  The §5.1 search does not find these
     # correspondences (rank 2 780 of 7 430 partitions, every pair Q̄ = 0): docs/performance.md
-    tri = {"name": "iso", "outline": np.array([[0, 0], [4, 0], [2, 2]], float), "holes": []}
+    tri, _ = _iso_and_parallelogram()
     flat = _rect("r41", 4, 1)
     r = math.sqrt(2)
     spec = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + r), (0, 4 + r, 0)), ((0, 4 + 2 * r, 4 + 3 * r), (0, 4 + 3 * r, 0)),
@@ -195,7 +199,7 @@ def test_parallelogram_and_rectangle():
     # (0,0), (6,0), (8,3), (2,3) ↔ 6 × 3: the slanted √13 edges made no segment total align every edge, and the
     # total picked for them (124) left the vertical cut off the grid: no dissection in 60 s.  With the segment
     # total for the 6- and 3-unit edges alone (shapes.grid_edges) it is found
-    par = {"name": "par", "outline": np.array([[0, 0], [6, 0], [8, 3], [2, 3]], float), "holes": []}
+    par = _poly("par", [[0, 0], [6, 0], [8, 3], [2, 3]])
     doc = dissect([par, _rect("r63", 6, 3)], 2, time_limit=120, seed=0, workers=1)
     assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
     assert doc["stats"]["max_angle_error_deg"] < 0.1
@@ -205,7 +209,7 @@ def test_right_trapezoid_turned_about_its_slanted_edges_middle():
     # (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2: the corner triangle turned half a turn about the √8 edge's middle.
     # The minimum interval came from 3 − 2√2 (2 segments), a difference of incommensurable edges, and the
     # true pair of the rectangle's right side was 16th of 24 partners, past the 16 the wider screen tried
-    trap = {"name": "trap", "outline": np.array([[0, 0], [4, 0], [2, 2], [0, 2]], float), "holes": []}
+    trap = _poly("trap", [[0, 0], [4, 0], [2, 2], [0, 2]])
     flat = _rect("r32", 3, 2)
     n = aligned_segments([trap["outline"], flat["outline"]])
     h = (4 + 2 * math.sqrt(2) + 2 + 2 + 10) / n  # both perimeters over the segment total

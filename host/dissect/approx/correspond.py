@@ -115,7 +115,7 @@ def polygon_ends(edges, tol=0.1):
     if off.any():
         # edges off the grid have even counts (dissect.even_off_grid), which moved the segment length: the grid
         # edges' lengths are whole in their counts, no longer in units of it
-        runs = np.concatenate([np.asarray(r, float) for r in arcs])[~off]
+        runs = np.concatenate(arcs).astype(float)[~off]
         tol = 0.0
     d = np.concatenate([runs, runs / 2, np.abs(runs[:, None] - runs[None, :]).ravel()])
     marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol + 1e-9) & (d >= 0.5)]).astype(int))

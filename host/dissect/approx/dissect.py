@@ -265,9 +265,9 @@ def polygon_feature(outlines, h):
         return None
     runs = runs / h
     grid = grid_edges(runs)
-    off = runs[~grid] / 2 if grid is not None else np.zeros(0)
+    off = np.zeros(0)
     if grid is not None:
-        runs = runs[grid]
+        runs, off = runs[grid], runs[~grid] / 2
     diffs = np.abs(runs[:, None] - runs[None, :]).ravel()
     return float(min(runs.min(), off.min(initial=np.inf), diffs[diffs >= 1.0].min(initial=np.inf)))
 
