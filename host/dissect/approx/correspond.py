@@ -262,42 +262,55 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []
-    covered = [np.zeros(k, bool) for k in n]
+    # coverage per shape as bytes (C-speed find and slice writes) with numpy views of the same memory (masks)
+    covered = [bytearray(k) for k in n]
+    cov = [np.frombuffer(c, np.bool_) for c in covered]
     best = []  # max-heap by negated cost
     state = {"nodes": 0, "limit": node_limit}
     pairs = []
 
     def bound(cost):
-        rem = sum(float(lb[~cv].sum()) for lb, cv in zip(seg_lb, covered))
+        rem = sum(float(lb[~cv].sum()) for lb, cv in zip(seg_lb, cov))
         return cost + rem
 
     def worst():
         return -best[0][0] if len(best) >= keep else np.inf
 
     def gaps_ok(sa):
+        """Every free run of shape sa (cyclic) is long enough for an interval."""
         cv = covered[sa]
-        if cv.all() or not cv.any():
+        start = cv.find(1)
+        if start < 0 or cv.find(0) < 0:
             return True
-        k = len(cv)
-        start = int(np.argmax(cv))
-        run = 0
-        for i in range(1, k + 1):
-            if cv[(start + i) % k]:
-                if 0 < run < lmin:
-                    return False
-                run = 0
-            else:
-                run += 1
-        return True
+        return min(map(len, filter(None, (cv[start:] + cv[:start]).split(b"\x01"))), default=lmin) >= lmin
+
+    def free_run(sa, s, cap):
+        """Free segments from s on shape sa, counted up to cap."""
+        c, k = covered[sa], n[sa]
+        e = s + cap
+        if e <= k:
+            j = c.find(1, s, e)
+            return cap if j < 0 else j - s
+        j = c.find(1, s)
+        if j >= 0:
+            return j - s
+        j = c.find(1, 0, e - k)
+        return cap if j < 0 else k - s + j
 
     def free(sa, s, L):
-        k = n[sa]
-        return not any(covered[sa][(s + j) % k] for j in range(L))
+        return free_run(sa, s, L) == L
 
     def mark(sa, s, L, v):
-        k = n[sa]
-        for j in range(L):
-            covered[sa][(s + j) % k] = v
+        c, k = covered[sa], n[sa]
+        fill = b"\x01" if v else b"\x00"
+        e = s + L
+        if L >= k:
+            c[:] = fill * k
+        elif e <= k:
+            c[s:e] = fill * L
+        else:
+            c[s:] = fill * (k - s)
+            c[:e - k] = fill * (e - k)
 
     def run_starts(origin0):
         """Where the next interval may start: shape 0's origin before anything is placed on it,
@@ -306,16 +319,18 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         all is covered."""
         out, untouched = [], []
         for sa in range(len(n)):
-            cv = covered[sa]
-            if cv.all():
+            if covered[sa].find(0) < 0:
                 continue
-            if not cv.any():
+            if covered[sa].find(1) < 0:
                 if sa == 0:
                     out.append((0, origin0))
                 else:
                     untouched.append((sa, None))
                 continue
-            out.extend((sa, int(p)) for p in np.flatnonzero(~cv & np.roll(cv, 1)))
+            cv = cov[sa]
+            if cv[-1] and not cv[0]:
+                out.append((sa, 0))
+            out.extend((sa, int(p) + 1) for p in np.flatnonzero(cv[:-1] & ~cv[1:]))
         if not out and not untouched:
             return None
         return out or untouched[:1]
@@ -323,14 +338,12 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     def choices_at(sa, s, cost):
         """All (length, partner) choices for an interval starting at s that fit the free run and
         whose partner is free, cheapest per covered segment first."""
-        top = lmin - 1
-        while top < lmax and free(sa, s, top + 1):
-            top += 1
         out = []
-        for L in range(lmin, top + 1):
+        w = worst()
+        for L in range(lmin, free_run(sa, s, lmax) + 1):
             for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
                 paid = q + (pair_cost + end_cost * loose) * h
-                if cost + paid < worst() and free(sb, t, L):
+                if cost + paid < w and free(sb, t, L):
                     out.append((paid / (2 * L), L, q, sb, t, mirror, paid))
         out.sort()
         return out
