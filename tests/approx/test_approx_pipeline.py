@@ -161,6 +161,18 @@ def test_isosceles_triangle_and_parallelogram_are_cut_at_an_edge_middle():
     assert doc["stats"]["max_angle_error_deg"] < 0.1
 
 
+def test_polygon_partitions_are_screened_one_per_process_with_the_same_answer():
+    # two workers screen two partitions at a time (dissect._screen_one); the first hit in rank order wins either way
+    tri, par = _iso_and_parallelogram()
+    docs = [dissect([tri, par], 2, time_limit=120, seed=0, workers=w) for w in (1, 2)]
+    for doc in docs:
+        assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+        screened = [s for s in doc["stats"]["search"] if s.get("partition") == "screened (near-exact pass)"]
+        assert screened and screened[0]["count"] >= 1
+    assert docs[0]["stats"]["correspondence_set"] == docs[1]["stats"]["correspondence_set"]
+    assert docs[0]["pieces"] == docs[1]["pieces"]
+
+
 def _pairs_at(shapes, spec):
     """Correspondences given as arc positions ((shape, from, to), (shape, from, _)), as dissect's
     `correspondences` in samples of the resolution dissect picks for these shapes."""

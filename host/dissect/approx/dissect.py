@@ -12,6 +12,7 @@ boundary resolution; the best connectivity is then re-optimised at `refine_facto
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
 import math
+import multiprocessing as mp
 import time
 
 import numpy as np
@@ -375,20 +376,27 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
            "node_limit": node_limit, "leaf_limit": 2000, "frontier_limit": 20000}
     found, all_stats = [], []
 
+    def problem_of(pi):
+        return model.make_problem([edge_vectors(p) / h for p in points[pi]], parts[pi], K, allow_flip=allow_flip,
+                                  max_chain=POLYGON_MAX_CHAIN if polygon_search and K == 2 else model.MAX_CHAIN)
+
     def search(pi, until, passes=("near", "paper"), keep_stats=True):
         """tree_search on partition pi until `until`; True when it found an exact dissection."""
         now = time.monotonic()
-        problem = model.make_problem([edge_vectors(p) / h for p in points[pi]], parts[pi], K, allow_flip=allow_flip,
-                                     max_chain=POLYGON_MAX_CHAIN if polygon_search and K == 2 else model.MAX_CHAIN)
+        problem = problem_of(pi)
         sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=workers,
                                seed=seed, passes=passes)
+        return searched(pi, problem, sols, st, passes, now, keep_stats)
+
+    def searched(pi, problem, sols, st, passes, started, keep_stats):
+        """Records partition pi's search (stats, log, solutions); True when it found an exact dissection."""
         st["partition"] = pi
-        st["M"] = problem["M"]
-        st["seconds"] = round(time.monotonic() - now, 2)
+        st.setdefault("M", problem["M"] if problem else None)
+        st["seconds"] = round(st.pop("_seconds", time.monotonic() - started), 2)
         if keep_stats:
             all_stats.append(st)
         if log:
-            log(f"correspondences {pi} ({'+'.join(passes)}): M={problem['M']} stats={st} best="
+            log(f"correspondences {pi} ({'+'.join(passes)}): M={st['M']} stats={st} best="
                 f"{math.degrees(sols[0]['err']) if sols else None}")
         for sol in sols:
             found.append((sol["obj"], sol["err"], pi, problem, sol))
@@ -404,16 +412,31 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
 
         def screen(first):
-            for pi in range(first, len(parts)):
-                now = time.monotonic()
-                if now > near_end:
-                    return False
-                hit = search(pi, now + (near_end - now) / min(8, len(parts) - pi), ("near",), keep_stats=pi < partitions)
-                screened["count"] += 1
-                screened["seconds"] = round(screened["seconds"] + time.monotonic() - now, 2)
-                if hit:
-                    return True
-            return False
+            # one partition per worker process (each searched by one process): the trees of wrong partitions are
+            # too small to share out, and two workers on one tree screened fewer partitions than one
+            # (isosceles triangle ↔ 4 × 1, 90 s: 98 against 108)
+            global _SCREENING
+            # the workers inherit the partitions through fork and build each problem themselves, so the parent does
+            # not build and pickle every partition's problem (up to POLYGON_PARTITIONS) before the first hit
+            _SCREENING = (problem_of, ctx, points, near_end, len(parts), seed)
+            jobs = range(first, len(parts))
+            pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(parts) - first > 1 else None
+            try:
+                for pi, res in (pool.imap(_screen_one, jobs) if pool else map(_screen_one, jobs)):
+                    if res is None:
+                        return False  # the near-exact share ended before this partition started
+                    sols, st = res
+                    screened["count"] += 1
+                    screened["seconds"] = round(screened["seconds"] + st["_seconds"], 2)
+                    # the worker's problem holds its caches: the solutions' problem is built again here
+                    if searched(pi, problem_of(pi) if sols else None, sols, st, ("near",), 0.0, pi < partitions):
+                        return True
+                return False
+            finally:
+                _SCREENING = None
+                if pool is not None:
+                    pool.terminate()
+                    pool.join()
 
         exact = screen(0)
         if not exact and near_end - time.monotonic() >= POLYGON_WIDER_SECONDS:
@@ -489,6 +512,28 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                   "search": all_stats},
     }
     return doc
+
+
+_SCREENING = None  # (problem_of, ctx, points, near_end, partitions, seed) of the screen under way: _screen_one's data
+
+
+def _screen_one(job):
+    """The near-exact pass on one polygon partition, in one process: (pi, (solutions, stats) or None when
+    the near-exact share ended before it started).  Its share of the time left is as if the partitions were
+    searched one after the other, at most 8 partitions' shares (a wrong partition's tree is mostly exhausted in
+    under 0.5 s)."""
+    pi = job
+    problem_of, ctx, points, near_end, n_parts, seed = _SCREENING
+    now = time.monotonic()
+    if now > near_end:
+        return pi, None
+    problem = problem_of(pi)
+    until = now + (near_end - now) / min(8, n_parts - pi)
+    sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=1, seed=seed,
+                           passes=("near",))
+    st["_seconds"] = time.monotonic() - now
+    st["M"] = problem["M"]
+    return pi, (sols, st)
 
 
 def _ccw(pts):
