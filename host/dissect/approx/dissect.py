@@ -386,13 +386,14 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         problem = problem_of(pi)
         sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=workers,
                                seed=seed, passes=passes)
-        return searched(pi, problem, sols, st, passes, now, keep_stats)
+        st["M"], st["_seconds"] = problem["M"], time.monotonic() - now
+        return searched(pi, problem, sols, st, passes, keep_stats)
 
-    def searched(pi, problem, sols, st, passes, started, keep_stats):
-        """Records partition pi's search (stats, log, solutions); True when it found an exact dissection."""
+    def searched(pi, problem, sols, st, passes, keep_stats):
+        """Records partition pi's search (stats with its M and _seconds, log, solutions); True when it found
+        an exact dissection."""
         st["partition"] = pi
-        st.setdefault("M", problem["M"] if problem else None)
-        st["seconds"] = round(st.pop("_seconds", time.monotonic() - started), 2)
+        st["seconds"] = round(st.pop("_seconds"), 2)
         if keep_stats:
             all_stats.append(st)
         if log:
@@ -429,7 +430,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                     screened["count"] += 1
                     screened["seconds"] = round(screened["seconds"] + st["_seconds"], 2)
                     # the worker's problem holds its caches: the solutions' problem is built again here
-                    if searched(pi, problem_of(pi) if sols else None, sols, st, ("near",), 0.0, pi < partitions):
+                    if searched(pi, problem_of(pi) if sols else None, sols, st, ("near",), pi < partitions):
                         return True
                 return False
             finally:
