@@ -70,17 +70,16 @@ def test_polygon_resolution_and_interval_minimum():
     assert interval_limits([52, 48], 2, feature=9.0)[0] == 6
 
 
-def test_right_triangle_and_rectangle_need_the_wider_polygon_screen():
-    # every pairing of straight intervals has Q̄ = 0: the true partition (both legs, the hypotenuse and
-    # the rectangle's side cut in half) is not among the first screen's 32 partitions, only in the
-    # wider §5.1 search's (rank 260 of 401 there); before the screen: no dissection
+def test_right_triangle_and_rectangle_are_ranked_early_by_their_hinges():
+    # every pairing of straight intervals has Q̄ = 0: ranked by pair counts alone, the true partition (both legs,
+    # the hypotenuse and the rectangle's side cut in half: hinges, correspond.is_hinge) was not among the first
+    # screen's 32 partitions, only in the wider §5.1 search's (rank 260 of 401 there).  The hinge ranking,
+    # screened in turn with the plain one, has it first
     tri = _poly("right", [[0, 0], [8, 0], [0, 6]])
     doc = dissect([tri, _rect("r46", 4, 6)], 2, time_limit=120, seed=0, workers=1)
     st = doc["stats"]
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
-    assert st["correspondence_set"] >= 32
-    screen = [s for s in st["search"] if s["partition"] == "screened (near-exact pass)"]
-    assert screen and screen[0]["count"] > 32
+    assert st["correspondence_set"] == 1  # the second screened: the hinge ranking's first
 
 
 def test_shallow_polygon_corners_are_corners():
@@ -211,10 +210,15 @@ def test_parallelogram_and_rectangle():
     # (0,0), (6,0), (8,3), (2,3) ↔ 6 × 3: the slanted √13 edges made no segment total align every edge, and the
     # total picked for them (124) left the vertical cut off the grid: no dissection in 60 s.  With the segment
     # total for the 6- and 3-unit edges alone (shapes.grid_edges) it is found
+    # in the wider §5.1 search's partitions, past the first screen's (at most 2 × 32)
     par = _poly("par", [[0, 0], [6, 0], [8, 3], [2, 3]])
     doc = dissect([par, _rect("r63", 6, 3)], 2, time_limit=120, seed=0, workers=1)
-    assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
-    assert doc["stats"]["max_angle_error_deg"] < 0.1
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1
+    assert st["correspondence_set"] >= 64
+    screen = [s for s in st["search"] if s["partition"] == "screened (near-exact pass)"]
+    assert screen and screen[0]["count"] > 64
 
 
 def test_right_trapezoid_turned_about_its_slanted_edges_middle():

@@ -151,6 +151,14 @@ def loose_ends(features, sa, s, sb, t, L, reversed_):
     return int(not (a0 or b0)) + int(not (a1 or b1))
 
 
+def is_hinge(sa, s, sb, t, L, n):
+    """Whether a pair is two adjacent intervals of one shape (not mirrored): the piece turns about
+    their shared point, which corresponds to itself (a half-turn about an edge's middle, or a turn
+    about a corner), the move classic polygon dissections are made of (Frederickson's hinged
+    dissections)."""
+    return sa == sb and (t == (s + L) % n or s == (t + L) % n)
+
+
 def _overlaps(sa, s, L, sb, t, Lb, n):
     if sa != sb:
         return False
@@ -159,15 +167,16 @@ def _overlaps(sa, s, L, sb, t, Lb, n):
 
 
 def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15),
-                    end_cost=0.025, polygon_ends_only=True):
+                    end_cost=0.025, polygon_ends_only=True, hinge_credit=0.0):
     """All candidate correspondences with normalised incompatibility ≤ cutoff.
 
     The normalisation divides Q̄ by the RMS length of the two intervals' edge vectors
     (h·sqrt(2L)): a relative mismatch, so one cutoff serves every interval length.
-    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror, loose), ...]} sorted by
-    Q̄ + end_cost·h·loose, `loose` the pair's ends anchored at no corner (`loose_ends`): among
-    partners of (nearly) equal Q̄, the ones whose ends sit at corners come first and survive
-    the near-duplicate suppression."""
+    Returns {(shape, start, L): [(Q̄, (shape2, start2), mirror, bias), ...]} sorted by
+    Q̄ + h·bias, where bias = end_cost·loose - hinge_credit·hinge (units of h): `loose` the
+    pair's ends anchored at no corner (`loose_ends`), so that among partners of (nearly) equal Q̄
+    the ones whose ends sit at corners come first and survive the near-duplicate suppression;
+    `hinge` whether the pair is a hinge (`is_hinge`)."""
     n = [len(e) for e in edges]
     features = boundary_features(edges)
     ends = polygon_ends(edges) if polygon_ends_only else None
@@ -202,12 +211,14 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
                 if sa == sb and (s == t or _overlaps(sa, s, L, sb, t, L, n[sa])):
                     continue
                 q, m = float(Q[s, t]), bool(mirror[s, t])
-                loose = loose_ends(features, sa, s, sb, t, L, (sa == sb) != m)
-                cands.setdefault((sa, s, L), []).append((q, (sb, t), m, loose))
+                bias = end_cost * loose_ends(features, sa, s, sb, t, L, (sa == sb) != m)
+                if hinge_credit and not m and is_hinge(sa, s, sb, t, L, n[sa]):
+                    bias -= hinge_credit
+                cands.setdefault((sa, s, L), []).append((q, (sb, t), m, bias))
                 if sa != sb or s != t:
-                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m, loose))
+                    cands.setdefault((sb, t, L), []).append((q, (sa, s), m, bias))
     for key in cands:
-        cands[key] = sorted(cands[key], key=lambda c: (c[0] + end_cost * h * c[3], c[1], c[2]))[:64]
+        cands[key] = sorted(cands[key], key=lambda c: (c[0] + h * c[3], c[1], c[2]))[:64]
     # de-duplicate the same-shape pairs added twice, and keep only the best of partners that are
     # the same interval slid by a segment or two (near-duplicates would crowd out real alternatives)
     for key, v in cands.items():
@@ -224,14 +235,14 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     return cands
 
 
-def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
+def _segment_lower_bounds(cands, n, pair_cost, h):
     """Per segment, a lower bound of the share of the partition cost any pair covering it pays."""
     lb = [np.full(k, np.inf) for k in n]
     for (sa, s, L), lst in cands.items():
         if not lst:
             continue
         # a pair's cost shared by its 2L segments
-        share = min(q + pair_cost + end_cost * loose for q, _, _, loose in lst) / (2 * L)
+        share = min(q + (pair_cost + bias) * h for q, _, _, bias in lst) / (2 * L)
         for j in range(L):
             p = (s + j) % n[sa]
             lb[sa][p] = min(lb[sa][p], share)
@@ -240,7 +251,7 @@ def _segment_lower_bounds(cands, n, pair_cost=0.0, end_cost=0.0):
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
                     node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
-                    max_angle=math.radians(15), polygon_ends_only=True, deadline=None):
+                    max_angle=math.radians(15), polygon_ends_only=True, hinge_credit=0.0, distinct=True, deadline=None):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
@@ -252,20 +263,24 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     connection constraints (a smaller search tree), and alone decides the many ties of straight
     or circular boundaries, where every pairing has Q̄ = 0; `end_cost` per pair end anchored at
     no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
-    the shapes' corners determine.
+    the shapes' corners determine; `hinge_credit` is taken off each hinge pair's cost (`is_hinge`).
     The search stops at `deadline` (time.monotonic()) if it is given and passed first.
+    Each origin finds the best partitions again: with `distinct` each is held once among the
+    `keep` best, else every find takes a place (so a partition found from `keep` origins keeps out
+    all that cost more; the result then has fewer than `keep`).
     Returns up to `keep` partitions, best first: each a list of pairs
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
     cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost, max_angle=max_angle,
-                            polygon_ends_only=polygon_ends_only)
-    seg_lb = _segment_lower_bounds(cands, n, pair_cost * h, end_cost * h)
+                            polygon_ends_only=polygon_ends_only, hinge_credit=hinge_credit)
+    seg_lb = _segment_lower_bounds(cands, n, pair_cost, h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []
     # coverage per shape as bytes (C-speed find and slice writes) with numpy views of the same memory (masks)
     covered = [bytearray(k) for k in n]
     cov = [np.frombuffer(c, np.bool_) for c in covered]
     best = []  # max-heap by negated cost
+    held = set()  # the partitions in best
     state = {"nodes": 0, "limit": node_limit}
     pairs = []
 
@@ -341,8 +356,8 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         out = []
         w = worst()
         for L in range(lmin, free_run(sa, s, lmax) + 1):
-            for q, (sb, t), mirror, loose in cands.get((sa, s, L), [])[:max_partners]:
-                paid = q + (pair_cost + end_cost * loose) * h
+            for q, (sb, t), mirror, bias in cands.get((sa, s, L), [])[:max_partners]:
+                paid = q + (pair_cost + bias) * h
                 if cost + paid < w and free(sb, t, L):
                     out.append((paid / (2 * L), L, q, sb, t, mirror, paid))
         out.sort()
@@ -356,10 +371,14 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         starts = run_starts(origin0)
         if starts is None:
-            if len(pairs) >= min_pairs:
-                heapq.heappush(best, (-cost, len(best), list(pairs)))
+            key = frozenset(frozenset([a, b]) for a, b, _, _ in pairs)
+            if len(pairs) >= min_pairs and not (distinct and key in held):
+                # held once, the same partition does not crowd others out of `keep` (isosceles triangle ↔ 4 × 1,
+                # 200 000 nodes: 512 held, 183 of them different)
+                held.add(key)
+                heapq.heappush(best, (-cost, len(best), list(pairs), key))
                 if len(best) > keep:
-                    heapq.heappop(best)
+                    held.discard(heapq.heappop(best)[3])
             return
         if len(pairs) >= max_pairs:
             return
@@ -395,16 +414,12 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         state["nodes"] = 0
         state["limit"] = state["share"]
         rec(0.0, origin0)
-    out = sorted(((-c, i, p) for c, i, p in best))
-    # remove duplicates (the same partition found from different origins)
-    seen, res = set(), []
-    for c, _, p in out:
-        key = frozenset(frozenset([a, b]) for a, b, _, _ in p)
-        if key in seen:
-            continue
-        seen.add(key)
-        res.append(p)
-    return res
+    seen, out = set(), []
+    for _, _, p, key in sorted(((-c, i, p, k) for c, i, p, k in best), key=lambda e: e[:2]):
+        if key not in seen:
+            seen.add(key)
+            out.append(p)
+    return out
 
 
 

@@ -11,6 +11,7 @@ exact answer before the paper's pass (POLYGON_PARTITIONS).  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
+import itertools
 import math
 import multiprocessing as mp
 import time
@@ -170,11 +171,11 @@ def equal_parity(counts, arcs, lengths, shared):
     return counts, arcs
 
 
-# partitions the §5.1 search keeps for straight-edged polygons, all screened by the near-exact pass: on polygons
-# every pairing of straight intervals has Q̄ = 0, and the right triangle 8, 6, 10 ↔ 4 × 6's true partition
-# ranks 260th of 401 among the ties
+# partitions each ranking of the wider §5.1 search keeps for straight-edged polygons, all screened by the near-exact
+# pass: on polygons every pairing of straight intervals has Q̄ = 0, and the right triangle 8, 6, 10 ↔ 4 × 6's true
+# partition ranked 260th of 401 among the ties (by pair counts; by hinges it is first)
 POLYGON_PARTITIONS = 512
-POLYGON_SCREEN = 8  # × partitions: the first screen's partitions (a 20 000-node §5.1 search)
+POLYGON_SCREEN = 8  # × partitions: each ranking's partitions in the first screen (a 20 000-node §5.1 search)
 # the wider §5.1 search (200 000 nodes) takes about 20 s on the bench's polygons (85 s on a parallelogram ↔ rectangle)
 # and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
 # square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
@@ -188,6 +189,13 @@ POLYGON_PARTNERS = 24
 # steps: at 4 an approximation of 0.891 IoU in 60 s, at 6 exact in 4.7 s).  Not with more pieces: the straight
 # exact_pair(4, 0) took 3.9 s at 4 and was not found in 60 s at 6
 POLYGON_MAX_CHAIN = 6
+# taken off a hinge pair's 0.3 h (correspond.is_hinge) in the second ranking of the polygon search: with every
+# straight pairing at Q̄ = 0, pair counts alone ranked the isosceles triangle ↔ 4 × 1's true partition (four hinges
+# among six pairs) behind every partition of four and five pairs (1 781st of 3 060 in 1 000 000 nodes; not among
+# the wider search's 512); at 0.05, 0.1, 0.15 h it ranks 198th, 184th, 142nd of those 512, at 0.2 partitions of
+# seven and eight pairs crowd it out again.  Alone it lost the staircases (no hinges: 16 × 9 ↔ 12 × 12 none in
+# 60 s), hence two rankings screened in turn (interleaved)
+HINGE_CREDIT = 0.15
 # aligned_segments' last resort needs this share of the edges and half edges whole: fewer is chance (straight
 # triangles of random lengths: 2–4 of 20; 3 × 2 ↔ square 8 of 16), and the count would move for nothing; the right
 # trapezoid of aligned_segments has 10 of 16
@@ -346,14 +354,19 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         polygon_search = prune and polygon_edge_lengths(outlines) is not None
         pairs = []
         if polygon_search:
-            pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
-                                    keep=POLYGON_SCREEN * partitions, node_limit=20000, deadline=deadline)
+            pairs = interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
+                                                  pair_cost=0.3, keep=POLYGON_SCREEN * partitions, node_limit=20000,
+                                                  hinge_credit=c, deadline=deadline) for c in (0.0, HINGE_CREDIT)))
             polygon_search = bool(pairs)  # none with its ends where polygon cuts fall (correspond.polygon_ends)
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
         else:
+            # not distinct: a constructed pair's best partition is found from every origin and then searched alone,
+            # with all the time (distinct, exact_pair(5, 1)'s M = 7 partition would share it with three of M = 8 that
+            # split one of its pairs); the naturalistic pairs' four are the same either way
             pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False, deadline=deadline)
+                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False, distinct=False,
+                                    deadline=deadline)
             snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
             order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
             pair_parts = [snapped[i][1] for i in order]
@@ -405,10 +418,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 
     exact = False
     if polygon_search:
-        # the near-exact pass screens every partition in rank order for NEAR_SHARE of the time, each for at most
-        # 1/8 of what is left (a wrong partition's tree is mostly exhausted in under 0.5 s); when the first
-        # POLYGON_SCREEN × partitions hold no exact answer, a wider §5.1 search adds up to POLYGON_PARTITIONS
-        # more.  The paper's pass then runs on the best `partitions`.
+        # the near-exact pass screens every partition in rank order (two rankings in turn: by pair counts and by
+        # hinges, HINGE_CREDIT) for NEAR_SHARE of the time, each for at most 1/8 of what is left (a wrong
+        # partition's tree is mostly exhausted in under 0.5 s); when the first POLYGON_SCREEN × partitions of each
+        # hold no exact answer, a wider §5.1 search adds up to POLYGON_PARTITIONS more of each.  The paper's pass
+        # then runs on the first `partitions`.
         near_end = t0 + NEAR_SHARE * time_limit
         screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
 
@@ -441,11 +455,10 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 
         exact = screen(0)
         if not exact and near_end - time.monotonic() >= POLYGON_WIDER_SECONDS:
-            seen = {frozenset((q[0], q[1]) for q in pp) for pp in pair_parts}
-            more = [pp for pp in best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
+            more = interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                                  pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
-                                                 max_partners=POLYGON_PARTNERS, deadline=near_end)
-                    if frozenset((q[0], q[1]) for q in pp) not in seen]
+                                                 max_partners=POLYGON_PARTNERS, hinge_credit=c, deadline=near_end)
+                                 for c in (0.0, HINGE_CREDIT)), skip=pair_parts)
             first = len(parts)
             pair_parts.extend(more)
             positions.extend([grid] * len(more))
@@ -513,6 +526,23 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                   "search": all_stats},
     }
     return doc
+
+
+def interleaved(*rankings, skip=()):
+    """The partitions of several rankings taken in turn (first of each, then second of each, …), each once,
+    none that is in `skip`."""
+    seen = {_partition_key(pp) for pp in skip}
+    out = []
+    for row in itertools.zip_longest(*rankings):
+        for pp in row:
+            if pp is not None and _partition_key(pp) not in seen:
+                seen.add(_partition_key(pp))
+                out.append(pp)
+    return out
+
+
+def _partition_key(pp):
+    return frozenset(frozenset((q[0], q[1])) for q in pp)
 
 
 _SCREENING = None  # (problem_of, ctx, points, near_end, partitions, seed) of the screen under way: _screen_one's data
