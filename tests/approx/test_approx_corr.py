@@ -207,14 +207,14 @@ def test_three_piece_pair_with_piece_corners_between_samples_gets_an_exact_parti
 
 
 def _polygon_search_inputs(shapes, K):
-    """The polygon search's edge vectors, interval limits and samples, as dissect makes them."""
+    """The polygon search's edge vectors and interval limits, as dissect makes them."""
     from host.dissect.approx.dissect import aligned_segments, polygon_feature
 
     outlines = [s["outline"] for s in shapes]
     pts, h, _ = discretise(shapes, aligned_segments(outlines))
     edges = [edge_vectors(p) / h for p in pts]
     lo, hi = interval_limits([len(p) for p in pts], K, feature=polygon_feature(outlines, h))
-    return edges, lo, hi, pts
+    return edges, lo, hi
 
 
 def _isosceles_and_4x1():
@@ -228,7 +228,7 @@ def _key(partition):
 
 
 def test_partitions_found_from_several_origins_are_held_once():
-    edges, lo, hi, _ = _polygon_search_inputs(_isosceles_and_4x1(), 3)
+    edges, lo, hi = _polygon_search_inputs(_isosceles_and_4x1(), 3)
     kw = dict(max_pairs=8, pair_cost=0.3, keep=32, node_limit=20000)
     held_once = best_partitions(edges, lo, hi, 1.0, **kw)
     assert len(held_once) == 32 and len({_key(p) for p in held_once}) == 32
@@ -237,30 +237,3 @@ def test_partitions_found_from_several_origins_are_held_once():
     every_find = best_partitions(edges, lo, hi, 1.0, distinct=False, **kw)
     assert len({_key(p) for p in every_find}) == len(every_find) < 32  # copies took places; returned once
 
-
-def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_first():
-    from host.dissect.approx.correspond import is_hinge
-    from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS
-    from host.dissect.approx.shapes import arc_lengths
-
-    assert is_hinge(0, 10, 0, 14, 4, 56) and is_hinge(0, 54, 0, 2, 4, 56)  # adjacent, also across the seam
-    assert not is_hinge(0, 10, 0, 15, 4, 56) and not is_hinge(0, 10, 1, 14, 4, 56)
-    shapes = _isosceles_and_4x1()
-    edges, lo, hi, pts = _polygon_search_inputs(shapes, 3)
-    cum = [arc_lengths(p) for p in pts]
-
-    def at(s, u):
-        return int(np.argmin(np.abs(cum[s][:-1] - u % cum[s][-1])))
-
-    # cut at half height, the top halves turned about the legs' middles (four hinges among six pairs)
-    r = math.sqrt(2)
-    spec = [((0, 0, 4), (1, 0)), ((0, 4, 4 + r), (0, 4 + r)), ((0, 4 + 2 * r, 4 + 3 * r), (0, 4 + 3 * r)),
-            ((1, 4, 5), (1, 9)), ((1, 5, 6), (1, 6)), ((1, 7, 8), (1, 8))]
-    true = frozenset(frozenset([(a, at(a, u0), (at(a, u1) - at(a, u0)) % len(pts[a])),
-                                (b, at(b, v0), (at(a, u1) - at(a, u0)) % len(pts[a]))])
-                     for (a, u0, u1), (b, v0) in spec)
-    kw = dict(max_pairs=8, pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000, max_partners=POLYGON_PARTNERS)
-    plain = [_key(p) for p in best_partitions(edges, lo, hi, 1.0, **kw)]
-    hinged = [_key(p) for p in best_partitions(edges, lo, hi, 1.0, hinge_credit=HINGE_CREDIT, **kw)]
-    assert true not in plain  # behind every partition of four and five pairs
-    assert true in hinged and hinged.index(true) < 200

@@ -192,18 +192,45 @@ def _pairs_at(shapes, spec):
     return n, out
 
 
+# the isosceles triangle (0,0), (4,0), (2,2) ↔ 4 × 1 in three pieces: cut at half height, the top halves turned
+# about the legs' middles (four hinges among six pairs), as _pairs_at's arc positions
+_R2 = math.sqrt(2)
+ISO_41_CUTS = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + _R2), (0, 4 + _R2, 0)), ((0, 4 + 2 * _R2, 4 + 3 * _R2), (0, 4 + 3 * _R2, 0)),
+               ((1, 4, 5), (1, 9, 0)), ((1, 5, 6), (1, 6, 0)), ((1, 7, 8), (1, 8, 0))]
+
+
 def test_isosceles_triangle_and_rectangle_with_the_true_correspondences():
-    # three pieces: cut at half height, the top halves turned about the legs' middles.  The legs (16.7
-    # segments) had 17 and the halves 8 and 9: 0.940 / 0.965 IoU.  The §5.1 search does not find these
-    # correspondences (rank 2 780 of 7 430 partitions, every pair Q̄ = 0): docs/performance.md
+    # the legs (16.7 segments) had 17 and the halves 8 and 9: 0.940 / 0.965 IoU.  Ranked by pair counts the
+    # §5.1 search does not find these correspondences (rank 2 780 of 7 430 partitions, every pair Q̄ = 0), by
+    # hinges it does (next test): docs/performance.md
     tri, _ = _iso_and_parallelogram()
     flat = _rect("r41", 4, 1)
-    r = math.sqrt(2)
-    spec = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + r), (0, 4 + r, 0)), ((0, 4 + 2 * r, 4 + 3 * r), (0, 4 + 3 * r, 0)),
-            ((1, 4, 5), (1, 9, 0)), ((1, 5, 6), (1, 6, 0)), ((1, 7, 8), (1, 8, 0))]
-    n, pairs = _pairs_at([tri, flat], spec)
+    n, pairs = _pairs_at([tri, flat], ISO_41_CUTS)
     doc = dissect([tri, flat], 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
     assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+
+
+def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_first():
+    from host.dissect.approx.correspond import best_partitions, edge_vectors, is_hinge
+    from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS, discretise
+
+    assert is_hinge(0, 10, 0, 14, 4, 56) and is_hinge(0, 54, 0, 2, 4, 56)  # adjacent, also across the seam
+    assert not is_hinge(0, 10, 0, 15, 4, 56) and not is_hinge(0, 10, 1, 14, 4, 56)
+    shapes = [_iso_and_parallelogram()[0], _rect("r41", 4, 1)]
+    n, pairs = _pairs_at(shapes, ISO_41_CUTS)
+    pts, h, _ = discretise(shapes, n)
+    edges = [edge_vectors(p) / h for p in pts]
+    outlines = [s["outline"] for s in shapes]
+    lo, hi = interval_limits([len(p) for p in pts], 3, feature=polygon_feature(outlines, h))
+
+    def key(partition):
+        return frozenset(frozenset([a, b]) for a, b, _, _ in partition)
+
+    kw = dict(max_pairs=8, pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000, max_partners=POLYGON_PARTNERS)
+    plain = [key(p) for p in best_partitions(edges, lo, hi, 1.0, **kw)]
+    hinged = [key(p) for p in best_partitions(edges, lo, hi, 1.0, hinge_credit=HINGE_CREDIT, **kw)]
+    assert key(pairs) not in plain  # behind every partition of four and five pairs
+    assert key(pairs) in hinged and hinged.index(key(pairs)) < 200
 
 
 def test_parallelogram_and_rectangle():
