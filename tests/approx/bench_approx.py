@@ -39,7 +39,7 @@ def polygon(name, pts):
 
 def polygon_pairs():
     """Classic straight-edged dissections, written down by hand, and construct.py's pairs with straight edges:
-    (name, shapes, K) or (name, shapes, K, time limit) where --polygon-time is too short for them."""
+    (name, shapes, K)."""
     def rect(w, h):
         return polygon(f"{w:g}x{h:g}", [[0, 0], [w, 0], [w, h], [0, h]])
     tri = polygon("equilateral", [[0, 0], [60, 0], [30, 30 * math.sqrt(3)]])
@@ -55,8 +55,6 @@ def polygon_pairs():
             ("right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2", [polygon("trapezoid", [[0, 0], [4, 0], [2, 2], [0, 2]]),
                                                                    rect(3, 2)], 2),
             ("isosceles triangle ↔ 4 × 1 (both legs' middles)", [polygon("isosceles", [[0, 0], [4, 0], [2, 2]]), rect(4, 1)], 3),
-            ("isosceles triangle ↔ 4 × 1, the CLI's default 540 s limit",
-             [polygon("isosceles", [[0, 0], [4, 0], [2, 2]]), rect(4, 1)], 3, 540.0),
             ("3 × 2 ↔ square", [rect(3, 2), rect(math.sqrt(6), math.sqrt(6))], 3),
             ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4),
             ("straight triangles, exact_pair K=3 seed 0 (amp=0)", list(exact_pair(3, 0, amp=0.0)[:2]), 3),
@@ -102,9 +100,8 @@ def main():
     ap.add_argument("--polygons", action="store_true", help="only the classic polygon pairs")
     a = ap.parse_args()
     rows, ratios = [], []
-    polygons = [] if a.quick and not a.polygons else [run(name, shapes, K, time_limit=t[0] if t else a.polygon_time,
-                                                          workers=a.workers)
-                                                      for name, shapes, K, *t in polygon_pairs()]
+    polygons = [] if a.quick and not a.polygons else [run(name, shapes, K, time_limit=a.polygon_time, workers=a.workers)
+                                                      for name, shapes, K in polygon_pairs()]
     if a.polygons:
         return report(polygons, [], "bench-approx-polygons.json")
     ratios.append(("bar-square (M = 4)",) + speedup(rows, "bar-square, given correspondences", [BAR, SQUARE], 2, 600,

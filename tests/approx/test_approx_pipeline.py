@@ -210,12 +210,23 @@ def test_isosceles_triangle_and_rectangle_with_the_true_correspondences():
     assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
 
 
+def test_isosceles_triangle_and_rectangle_in_three_pieces():
+    # the whole pipeline finds ISO_41_CUTS' dissection through the hinge ranking (before it: none in 540 s)
+    doc = dissect([_iso_and_parallelogram()[0], _rect("r41", 4, 1)], 3, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert all(v >= 0.999 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1 and len(doc["pieces"]) == 3
+
+
 def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_first():
     from host.dissect.approx.correspond import best_partitions, edge_vectors, is_hinge
     from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS, discretise
 
-    assert is_hinge(0, 10, 0, 14, 4, 56) and is_hinge(0, 54, 0, 2, 4, 56)  # adjacent, also across the seam
-    assert not is_hinge(0, 10, 0, 15, 4, 56) and not is_hinge(0, 10, 1, 14, 4, 56)
+    corners = np.zeros(56, bool)
+    corners[[0, 30]] = True
+    assert is_hinge(0, 10, 0, 14, 4, 56, corners) and is_hinge(0, 54, 0, 2, 4, 56, corners)  # also across the seam
+    assert not is_hinge(0, 10, 0, 15, 4, 56, corners) and not is_hinge(0, 10, 1, 14, 4, 56, corners)
+    assert not is_hinge(0, 26, 0, 30, 4, 56, corners) and not is_hinge(0, 52, 0, 0, 4, 56, corners)  # at a corner
     shapes = [_iso_and_parallelogram()[0], _rect("r41", 4, 1)]
     n, pairs = _pairs_at(shapes, ISO_41_CUTS)
     pts, h, _ = discretise(shapes, n)
@@ -230,7 +241,7 @@ def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_fir
     plain = [key(p) for p in best_partitions(edges, lo, hi, 1.0, **kw)]
     hinged = [key(p) for p in best_partitions(edges, lo, hi, 1.0, hinge_credit=HINGE_CREDIT, **kw)]
     assert key(pairs) not in plain  # behind every partition of four and five pairs
-    assert key(pairs) in hinged and hinged.index(key(pairs)) < 200
+    assert key(pairs) in hinged and hinged.index(key(pairs)) < 20
 
 
 def test_parallelogram_and_rectangle():

@@ -151,12 +151,18 @@ def loose_ends(features, sa, s, sb, t, L, reversed_):
     return int(not (a0 or b0)) + int(not (a1 or b1))
 
 
-def is_hinge(sa, s, sb, t, L, n):
-    """Whether a pair is two adjacent intervals of one shape (not mirrored): the piece turns about
-    their shared point, which corresponds to itself (a half-turn about an edge's middle, or a turn
-    about a corner), the move classic polygon dissections are made of (Frederickson's hinged
-    dissections)."""
-    return sa == sb and (t == (s + L) % n or s == (t + L) % n)
+def is_hinge(sa, s, sb, t, L, n, corners):
+    """Whether a pair (not mirrored) is two adjacent intervals of one shape that meet at no corner
+    (`corners`: shape sa's boundary_features): the piece turns half a turn about the middle of the
+    edge they make, the move classic polygon dissections are made of (Frederickson's hinged
+    dissections).  Two intervals meeting at a corner (a turn about the corner) do not count: with
+    them the isosceles triangle ↔ 4 × 1's true partition ranked 142nd (dissect.HINGE_CREDIT), without
+    them 11th."""
+    if sa != sb:
+        return False
+    if t == (s + L) % n:
+        return not corners[t]
+    return s == (t + L) % n and not corners[s]
 
 
 def _overlaps(sa, s, L, sb, t, Lb, n):
@@ -212,7 +218,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
                     continue
                 q, m = float(Q[s, t]), bool(mirror[s, t])
                 bias = end_cost * loose_ends(features, sa, s, sb, t, L, (sa == sb) != m)
-                if hinge_credit and not m and is_hinge(sa, s, sb, t, L, n[sa]):
+                if hinge_credit and not m and is_hinge(sa, s, sb, t, L, n[sa], features[sa]):
                     bias -= hinge_credit
                 cands.setdefault((sa, s, L), []).append((q, (sb, t), m, bias))
                 if sa != sb or s != t:

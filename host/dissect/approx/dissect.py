@@ -192,9 +192,11 @@ POLYGON_MAX_CHAIN = 6
 # taken off a hinge pair's 0.3 h (correspond.is_hinge) in the second ranking of the polygon search: with every
 # straight pairing at Q̄ = 0, pair counts alone ranked the isosceles triangle ↔ 4 × 1's true partition (four hinges
 # among six pairs) behind every partition of four and five pairs (1 781st of 3 060 in 1 000 000 nodes; not among
-# the wider search's 512); at 0.05, 0.1, 0.15 h it ranks 198th, 184th, 142nd of those 512, at 0.2 partitions of
-# seven and eight pairs crowd it out again.  Alone it lost the staircases (no hinges: 16 × 9 ↔ 12 × 12 none in
-# 60 s), hence two rankings screened in turn (interleaved)
+# the wider search's 512); at 0.15 h it ranks 11th of those 512 (counting turns about corners as hinges too: 198th,
+# 184th, 142nd at 0.05, 0.1, 0.15 h), at 0.2 partitions of seven and eight pairs crowd it out again.  Alone it lost
+# the staircases (no hinges: 16 × 9 ↔ 12 × 12 none in 60 s), hence two rankings screened in turn (interleaved).
+# The first screen's hinge ranking tries POLYGON_PARTNERS partners too (with 6 the triangle's partition is not
+# among its 32; with 12 or 24 it is 11th or 12th)
 HINGE_CREDIT = 0.15
 # aligned_segments' last resort needs this share of the edges and half edges whole: fewer is chance (straight
 # triangles of random lengths: 2–4 of 20; 3 × 2 ↔ square 8 of 16), and the count would move for nothing; the right
@@ -356,7 +358,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if polygon_search:
             pairs = interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                                   pair_cost=0.3, keep=POLYGON_SCREEN * partitions, node_limit=20000,
-                                                  hinge_credit=c, deadline=deadline) for c in (0.0, HINGE_CREDIT)))
+                                                  max_partners=mp, hinge_credit=c, deadline=deadline)
+                                  for c, mp in ((0.0, 6), (HINGE_CREDIT, POLYGON_PARTNERS))))
             polygon_search = bool(pairs)  # none with its ends where polygon cuts fall (correspond.polygon_ends)
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
