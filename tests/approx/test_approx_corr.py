@@ -6,7 +6,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from host.dissect.approx.construct import exact_pair
-from host.dissect.approx.correspond import best_partitions, boundary_features, edge_vectors, loose_ends
+from host.dissect.approx.correspond import best_partitions, boundary_features, edge_vectors, loose_ends, partition_key
 from host.dissect.approx.dissect import discretise, dissect, interval_limits
 from host.dissect.approx.shapes import corner_indices, equalise_areas, resample
 
@@ -223,17 +223,13 @@ def _isosceles_and_4x1():
     return tri, flat
 
 
-def _key(partition):
-    return frozenset(frozenset([a, b]) for a, b, _, _ in partition)
-
-
 def test_partitions_found_from_several_origins_are_held_once():
     edges, lo, hi = _polygon_search_inputs(_isosceles_and_4x1(), 3)
     kw = dict(max_pairs=8, pair_cost=0.3, keep=32, node_limit=20000)
     held_once = best_partitions(edges, lo, hi, 1.0, **kw)
-    assert len(held_once) == 32 and len({_key(p) for p in held_once}) == 32
+    assert len(held_once) == 32 and len({partition_key(p) for p in held_once}) == 32
     counts = [len(p) for p in held_once]
     assert counts == sorted(counts)  # every straight pair has Q̄ = 0: 0.3 h a pair decides the order
     every_find = best_partitions(edges, lo, hi, 1.0, distinct=False, **kw)
-    assert len({_key(p) for p in every_find}) == len(every_find) < 32  # copies took places; returned once
+    assert len({partition_key(p) for p in every_find}) == len(every_find) < 32  # copies took places; returned once
 

@@ -195,7 +195,8 @@ def _pairs_at(shapes, spec):
 # the isosceles triangle (0,0), (4,0), (2,2) ↔ 4 × 1 in three pieces: cut at half height, the top halves turned
 # about the legs' middles (four hinges among six pairs), as _pairs_at's arc positions
 _R2 = math.sqrt(2)
-ISO_41_CUTS = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + _R2), (0, 4 + _R2, 0)), ((0, 4 + 2 * _R2, 4 + 3 * _R2), (0, 4 + 3 * _R2, 0)),
+ISO_41_CUTS = [((0, 0, 4), (1, 0, 4)), ((0, 4, 4 + _R2), (0, 4 + _R2, 0)),
+               ((0, 4 + 2 * _R2, 4 + 3 * _R2), (0, 4 + 3 * _R2, 0)),
                ((1, 4, 5), (1, 9, 0)), ((1, 5, 6), (1, 6, 0)), ((1, 7, 8), (1, 8, 0))]
 
 
@@ -219,7 +220,7 @@ def test_isosceles_triangle_and_rectangle_in_three_pieces():
 
 
 def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_first():
-    from host.dissect.approx.correspond import best_partitions, edge_vectors, is_hinge
+    from host.dissect.approx.correspond import best_partitions, edge_vectors, is_hinge, partition_key as key
     from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS, discretise
 
     corners = np.zeros(56, bool)
@@ -233,9 +234,6 @@ def test_hinge_credit_ranks_the_isosceles_triangles_true_partition_among_the_fir
     edges = [edge_vectors(p) / h for p in pts]
     outlines = [s["outline"] for s in shapes]
     lo, hi = interval_limits([len(p) for p in pts], 3, feature=polygon_feature(outlines, h))
-
-    def key(partition):
-        return frozenset(frozenset([a, b]) for a, b, _, _ in partition)
 
     kw = dict(max_pairs=8, pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000, max_partners=POLYGON_PARTNERS)
     plain = [key(p) for p in best_partitions(edges, lo, hi, 1.0, **kw)]

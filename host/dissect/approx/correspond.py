@@ -151,6 +151,11 @@ def loose_ends(features, sa, s, sb, t, L, reversed_):
     return int(not (a0 or b0)) + int(not (a1 or b1))
 
 
+def partition_key(partition):
+    """A partition's pairs as a set of unordered interval pairs: equal for the same partition however found."""
+    return frozenset(frozenset((q[0], q[1])) for q in partition)
+
+
 def is_hinge(sa, s, sb, t, L, n, corners):
     """Whether a pair (not mirrored) is two adjacent intervals of one shape that meet at no corner
     (`corners`: shape sa's boundary_features): the piece turns half a turn about the middle of the
@@ -377,7 +382,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         starts = run_starts(origin0)
         if starts is None:
-            key = frozenset(frozenset([a, b]) for a, b, _, _ in pairs)
+            key = partition_key(pairs)
             if len(pairs) >= min_pairs and not (distinct and key in held):
                 # held once, the same partition does not crowd others out of `keep` (isosceles triangle ↔ 4 × 1,
                 # 200 000 nodes: 512 held, 183 of them different)

@@ -21,7 +21,8 @@ from shapely.geometry import Point, Polygon
 
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
-from host.dissect.approx.correspond import best_group_partitions, best_partitions, edge_vectors, groups_from_pairs, snap_ends
+from host.dissect.approx.correspond import (best_group_partitions, best_partitions, edge_vectors, groups_from_pairs,
+                                            partition_key, snap_ends)
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
@@ -534,18 +535,14 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 def interleaved(*rankings, skip=()):
     """The partitions of several rankings taken in turn (first of each, then second of each, …), each once,
     none that is in `skip`."""
-    seen = {_partition_key(pp) for pp in skip}
+    seen = {partition_key(pp) for pp in skip}
     out = []
     for row in itertools.zip_longest(*rankings):
         for pp in row:
-            if pp is not None and _partition_key(pp) not in seen:
-                seen.add(_partition_key(pp))
+            if pp is not None and partition_key(pp) not in seen:
+                seen.add(partition_key(pp))
                 out.append(pp)
     return out
-
-
-def _partition_key(pp):
-    return frozenset(frozenset((q[0], q[1])) for q in pp)
 
 
 _SCREENING = None  # (problem_of, ctx, points, near_end, partitions, seed) of the screen under way: _screen_one's data
