@@ -382,8 +382,8 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         starts = run_starts(origin0)
         if starts is None:
-            key = partition_key(pairs)
-            if len(pairs) >= min_pairs and not (distinct and key in held):
+            key = partition_key(pairs) if len(pairs) >= min_pairs else None
+            if key is not None and not (distinct and key in held):
                 # held once, the same partition does not crowd others out of `keep` (isosceles triangle ↔ 4 × 1,
                 # 200 000 nodes: 512 held, 183 of them different)
                 held.add(key)
@@ -426,7 +426,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
         state["limit"] = state["share"]
         rec(0.0, origin0)
     seen, out = set(), []
-    for _, _, p, key in sorted(((-c, i, p, k) for c, i, p, k in best), key=lambda e: e[:2]):
+    for _, _, p, key in sorted(best, key=lambda e: (-e[0], e[1])):
         if key not in seen:
             seen.add(key)
             out.append(p)

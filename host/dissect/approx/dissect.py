@@ -338,6 +338,16 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
     lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h))
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
+
+    def ranked_polygon_partitions(keep, node_limit, plain_partners, until, skip=()):
+        """The polygon partitions of the two rankings, by pair counts and by hinges (HINGE_CREDIT, with
+        POLYGON_PARTNERS partners), taken in turn (interleaved)."""
+        return interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
+                                             pair_cost=0.3, keep=keep, node_limit=node_limit, max_partners=partners,
+                                             hinge_credit=credit, deadline=until)
+                             for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))),
+                           skip=skip)
+
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     polygon_search = False
     if correspondences is not None:
@@ -357,10 +367,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         polygon_search = prune and polygon_edge_lengths(outlines) is not None
         pairs = []
         if polygon_search:
-            pairs = interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
-                                                  pair_cost=0.3, keep=POLYGON_SCREEN * partitions, node_limit=20000,
-                                                  max_partners=mp, hinge_credit=c, deadline=deadline)
-                                  for c, mp in ((0.0, 6), (HINGE_CREDIT, POLYGON_PARTNERS))))
+            pairs = ranked_polygon_partitions(POLYGON_SCREEN * partitions, 20000, 6, deadline)
             polygon_search = bool(pairs)  # none with its ends where polygon cuts fall (correspond.polygon_ends)
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
@@ -459,10 +466,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 
         exact = screen(0)
         if not exact and near_end - time.monotonic() >= POLYGON_WIDER_SECONDS:
-            more = interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
-                                                 pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000,
-                                                 max_partners=POLYGON_PARTNERS, hinge_credit=c, deadline=near_end)
-                                 for c in (0.0, HINGE_CREDIT)), skip=pair_parts)
+            more = ranked_polygon_partitions(POLYGON_PARTITIONS, 200_000, POLYGON_PARTNERS, near_end, skip=pair_parts)
             first = len(parts)
             pair_parts.extend(more)
             positions.extend([grid] * len(more))
@@ -537,11 +541,11 @@ def interleaved(*rankings, skip=()):
     none that is in `skip`."""
     seen = {partition_key(pp) for pp in skip}
     out = []
-    for row in itertools.zip_longest(*rankings):
-        for pp in row:
-            if pp is not None and partition_key(pp) not in seen:
-                seen.add(partition_key(pp))
-                out.append(pp)
+    for pp in itertools.chain.from_iterable(itertools.zip_longest(*rankings)):
+        key = pp is not None and partition_key(pp)
+        if key and key not in seen:
+            seen.add(key)
+            out.append(pp)
     return out
 
 
