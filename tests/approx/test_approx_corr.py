@@ -233,3 +233,31 @@ def test_partitions_found_from_several_origins_are_held_once():
     every_find = best_partitions(edges, lo, hi, 1.0, distinct=False, **kw)
     assert len({partition_key(p) for p in every_find}) == len(every_find) < 32  # copies took places; returned once
 
+
+
+def test_partitions_that_the_shapes_turns_map_onto_each_other_share_one_key():
+    from host.dissect.approx.correspond import mirror_centre, rotation_shifts, symmetric_key
+    from host.dissect.approx.dissect import interleaved
+
+    tri = {"name": "eq", "outline": np.array([[0, 0], [2, 0], [1, math.sqrt(3)]]), "holes": []}
+    right = {"name": "right", "outline": np.array([[0, 0], [4, 0], [0, 3]], float), "holes": []}
+    pts, h, _ = discretise([BAR, SQUARE], 120)
+    n = [len(p) for p in pts]
+    turns = rotation_shifts([edge_vectors(p) / h for p in pts])
+    assert turns == [[n[0] // 2], [n[1] // 4, n[1] // 2, 3 * n[1] // 4]]
+    assert rotation_shifts([edge_vectors(discretise([tri], 48)[0][0]), edge_vectors(discretise([right], 48)[0][0])]) == [[16, 32], []]
+    # bar ↔ square (the first two shapes): a partition and its images under the bar's half turn and the square's
+    # quarter turns have one key; moving one interval end gives another
+    bar_sq = turns[:2]
+    p = [((0, 0, 4), (1, 3, 4), 0.0, False), ((0, 4, n[0] - 4), (1, 7, n[0] - 4), 0.0, False)]
+    turned = [((0, (a[1] + n[0] // 2) % n[0], a[2]), (1, (b[1] + 3 * n[1] // 4) % n[1], b[2]), q, m) for a, b, q, m in p]
+    moved = [((0, 0, 5), (1, 3, 5), 0.0, False), ((0, 5, n[0] - 5), (1, 8, n[0] - 5), 0.0, False)]
+    keys = [symmetric_key(x, bar_sq, n[:2]) for x in (p, turned, moved)]
+    assert keys[0] == keys[1] != keys[2] and partition_key(p) != partition_key(turned)
+    assert interleaved([p, moved], [turned], key=lambda pp: symmetric_key(pp, bar_sq, n[:2])) == [p, moved]
+    # mirrored, both shapes at once: an interval from i of length L goes to c - i - L
+    c = mirror_centre([edge_vectors(p) / h for p in pts])
+    assert None not in c and mirror_centre([edge_vectors(discretise([right], 48)[0][0])]) == [None]
+    mirrored = [((0, (c[0] - a[1] - a[2]) % n[0], a[2]), (1, (c[1] - b[1] - b[2]) % n[1], b[2]), q, m) for a, b, q, m in p]
+    assert symmetric_key(mirrored, bar_sq, n[:2], c) == keys[0] != symmetric_key(mirrored, bar_sq, n[:2])
+    assert interleaved([p, moved], [turned]) == [p, turned, moved]  # by partition_key, the images count apart

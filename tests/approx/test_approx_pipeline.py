@@ -134,6 +134,9 @@ def test_grid_edges_are_the_commensurable_ones():
     assert grid_edges([9, 4, 9, 4, 6, 6, 6, 6]).all()
     assert grid_edges([6, math.sqrt(13), 4, 3, 10, 1.5, 10, 1.5]).tolist() == [True, False] + [True] * 6
     assert grid_edges([3.17, 5.23, 3.17, 4.4]) is None  # equal lengths alone are no grid
+    s = math.sqrt(3) / 2  # unless most edges have them and the rest are off them: equilateral side 2 ↔ 2 × s
+    assert grid_edges([2, 2, 2, 2, s, 2, s]).tolist() == [True] * 4 + [False, True, False]
+    assert grid_edges([2, 2, s, s]) is None
 
 
 def _iso_and_parallelogram():
@@ -268,3 +271,44 @@ def test_right_trapezoid_turned_about_its_slanted_edges_middle():
     assert polygon_feature([trap["outline"], flat["outline"]], h) > 5.0  # one unit, not 3 − 2√2 (1.03)
     doc = dissect([trap, flat], 2, time_limit=120, seed=0, workers=1)
     assert all(v >= 0.99 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+
+
+# the equilateral triangle of side 2 ↔ 2 × √3/2 in three pieces: cut at half height, the top corner halved down
+# its altitude and the halves turned about the sides' middles; they meet the rectangle's top a quarter of the way
+# along, where the trapezoid's top is cut in the triangle (six pairs, four hinges), as _pairs_at's arc positions
+_S3 = math.sqrt(3) / 2
+EQ_CUTS = [((0, 0, 2), (1, 0, 0)), ((0, 2, 3), (0, 3, 0)), ((0, 4, 5), (0, 5, 0)), ((1, 2, 2 + _S3), (1, 4 + _S3, 0)),
+           ((1, 2 + _S3, 2.5 + _S3), (1, 2.5 + _S3, 0)), ((1, 3.5 + _S3, 4 + _S3), (1, 3 + _S3, 0))]
+
+
+def _equilateral_and_rectangle():
+    return _poly("eq", [[0, 0], [2, 0], [1, 2 * _S3]]), _rect("r", 2, _S3)
+
+
+def test_equilateral_triangle_and_rectangle_are_cut_at_quarter_edges():
+    from host.dissect.approx.correspond import best_partitions, edge_vectors, partition_key as key
+    from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS, discretise
+
+    shapes = _equilateral_and_rectangle()
+    outlines = [s["outline"] for s in shapes]
+    # the sides of 2 are the grid (the √3/2 ones even, 6 segments): 16 segments a side, whole quarters (at 82, 14)
+    assert aligned_segments(outlines) == aligned_segments(outlines, halvings=2) == 94
+    n, pairs = _pairs_at(shapes, EQ_CUTS)
+    pts, h, arcs = discretise(shapes, n)
+    assert [int(c) for c in arcs[0]] == [16, 16, 16] and [int(c) for c in arcs[1]] == [16, 6, 16, 6]
+    edges = [edge_vectors(p) / h for p in pts]
+    lo, hi = interval_limits([len(p) for p in pts], 3, feature=polygon_feature(outlines, h))
+    kw = dict(max_pairs=8, pair_cost=0.3, keep=POLYGON_PARTITIONS, node_limit=200_000, max_partners=POLYGON_PARTNERS,
+              hinge_credit=HINGE_CREDIT)
+    quarters = [key(p) for p in best_partitions(edges, lo, hi, 1.0, halvings=2, **kw)]
+    halves = [key(p) for p in best_partitions(edges, lo, hi, 1.0, **kw)]
+    assert key(pairs) in quarters and quarters.index(key(pairs)) < 100
+    assert key(pairs) not in halves  # no interval may end a quarter of the way along the rectangle's top
+
+
+def test_equilateral_triangle_and_rectangle_with_the_true_correspondences():
+    shapes = _equilateral_and_rectangle()
+    n, pairs = _pairs_at(shapes, EQ_CUTS)
+    doc = dissect(list(shapes), 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
+    assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1

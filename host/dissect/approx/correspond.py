@@ -91,17 +91,24 @@ def boundary_features(edges):
     return out
 
 
-def polygon_ends(edges, tol=0.1):
+def polygon_ends(edges, tol=0.1, halvings=1):
     """Where an interval of a straight-edged polygon may end: per shape a boolean array over sample
     points, True at corners and at whole-segment distances from a corner along its edges that equal an
-    edge, half an edge or the difference of two edges (of any shape; with edges off the segment grid,
-    shapes.grid_edges, the grid edges' counts), and at the middle of every edge off that grid; None unless
-    every shape is a straight-edged polygon (shapes.straight_edged).
+    edge, an edge halved up to `halvings` times (a half; with 2 a quarter too) or the difference of two
+    edges (of any shape; with edges off the segment grid, shapes.grid_edges, the grid edges' counts),
+    and at the middle of every edge off that grid; None unless every shape is a straight-edged polygon
+    (shapes.straight_edged).
 
     Why: on polygons every pairing of straight intervals has Q̄ = 0, so the §5.1 search meets
     combinatorially many ties and its node limit runs out before the true partition (the right
     triangle 8, 6, 10 ↔ 4 × 6: not among 362 partitions of a 200 000-node search); an exact dissection
-    of polygons cuts their edges at such lengths (that pair: every cut at a half edge)."""
+    of polygons cuts their edges at such lengths (that pair: every cut at a half edge).  A quarter is a
+    half of a half: a second cut into a piece that a first cut made half an edge long (the equilateral
+    triangle ↔ 2 × √3/2 in three pieces: the top corner's halves, turned about the sides' middles, meet
+    the rectangle's top a quarter of the way along), so it needs three pieces (dissect.py, halvings), and edges
+    whose lengths are in ratio (shapes.grid_edges): on construct.py's straight triangles (K = 3) quarters of their
+    edges within `tol` of a sample put an end at every sample, and the first screen's §5.1 searches took 7.7
+    instead of 4.7 s."""
     polys = [np.cumsum(e, axis=0) - e[0] for e in edges]
     runs = polygon_edge_lengths(polys)
     if runs is None:
@@ -117,7 +124,9 @@ def polygon_ends(edges, tol=0.1):
         # edges' lengths are whole in their counts, no longer in units of it
         runs = np.concatenate(arcs).astype(float)[~off]
         tol = 0.0
-    d = np.concatenate([runs, runs / 2, np.abs(runs[:, None] - runs[None, :]).ravel()])
+    if grid is None:
+        halvings = 1  # no lengths in ratio (construct.py's straight triangles): a quarter is whole only by chance
+    d = np.concatenate([runs] + [runs / 2 ** j for j in range(1, halvings + 1)] + [np.abs(runs[:, None] - runs[None, :]).ravel()])
     marks = np.unique(np.round(d[(np.abs(d - np.round(d)) <= tol + 1e-9) & (d >= 0.5)]).astype(int))
     out, k = [], 0
     for p, cs, rs in zip(polys, corners, arcs):
@@ -156,6 +165,52 @@ def partition_key(partition):
     return frozenset(frozenset((q[0], q[1])) for q in partition)
 
 
+def _turned(a, b, tol):
+    """Whether the complex sequence a is b times one unit w (the same edges, turned by w's angle)."""
+    w = a[0] / b[0]
+    return abs(abs(w) - 1.0) <= tol and float(np.abs(a - w * b).max()) <= tol * float(np.abs(b).max())
+
+
+def rotation_shifts(edges, tol=1e-6):
+    """Per shape, the sample shifts k (0 < k < n) that map its boundary onto itself turned: edge i + k is
+    edge i rotated by one angle for every i (a rectangle: half its samples; a square or an equilateral
+    triangle: each quarter or third)."""
+    zs = [e[:, 0] + 1j * e[:, 1] for e in edges]
+    return [[k for k in range(1, len(z)) if _turned(np.roll(z, -k), z, tol)] for z in zs]
+
+
+def mirror_centre(edges, tol=1e-6):
+    """Per shape, a c such that a reflection maps sample i to sample c - i (mod n), or None: then edge i, mirrored,
+    is edge c - i - 1 reversed."""
+    out = []
+    for e in edges:
+        z = e[:, 0] + 1j * e[:, 1]
+        n = len(z)
+        out.append(next((c for c in range(n) if _turned(-z[(c - 1 - np.arange(n)) % n], np.conj(z), tol)), None))
+    return out
+
+
+def symmetric_key(partition, shifts, n, mirrors=None):
+    """partition_key of the partition's first image, in a fixed order, under the turns of every shape onto
+    itself (`rotation_shifts`, `n` samples per shape) and, when every shape has a mirror line (`mirror_centre`),
+    under mirroring all shapes at once: equal for partitions that the shapes' symmetries map onto each other,
+    whose dissections are the same pieces, turned (or all mirrored) in an arrangement.
+
+    Why: the §5.1 search ranks each such image separately; the equilateral triangle ↔ 2 × √3/2 (K = 3) has the
+    true partition at 68th, 78th and 80th of the hinge ranking's 512 (dissect.HINGE_CREDIT), behind 70 partitions
+    of one lower cost that are the turns of a few."""
+    flips = [False] + ([True] if mirrors is not None and all(c is not None for c in mirrors) else [])
+    images = []
+    for flip in flips:
+        for turn in itertools.product(*[[0] + list(k) for k in shifts]):
+            def image(a, i, L):
+                if flip:
+                    i = mirrors[a] - i - L
+                return a, (i + turn[a]) % n[a], L
+            images.append(tuple(sorted(tuple(sorted(image(*iv) for iv in (q[0], q[1]))) for q in partition)))
+    return frozenset(frozenset(pair) for pair in min(images))
+
+
 def is_hinge(sa, s, sb, t, L, n, corners):
     """Whether a pair (not mirrored) is two adjacent intervals of one shape that meet at no corner
     (`corners`: shape sa's boundary_features): the piece turns half a turn about the middle of the
@@ -178,7 +233,7 @@ def _overlaps(sa, s, L, sb, t, Lb, n):
 
 
 def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress=2, max_angle=math.radians(15),
-                    end_cost=0.025, polygon_ends_only=True, hinge_credit=0.0):
+                    end_cost=0.025, polygon_ends_only=True, hinge_credit=0.0, halvings=1):
     """All candidate correspondences with normalised incompatibility ≤ cutoff.
 
     The normalisation divides Q̄ by the RMS length of the two intervals' edge vectors
@@ -190,7 +245,7 @@ def candidate_pairs(edges, lmin, lmax, h, allow_flip=False, cutoff=0.6, suppress
     `hinge` whether the pair is a hinge (`is_hinge`)."""
     n = [len(e) for e in edges]
     features = boundary_features(edges)
-    ends = polygon_ends(edges) if polygon_ends_only else None
+    ends = polygon_ends(edges, halvings=halvings) if polygon_ends_only else None
     tables = incompatibility_tables(edges, range(lmin, lmax + 1), allow_flip)
     cands = {}
     z = [e[:, 0] + 1j * e[:, 1] for e in edges]
@@ -262,7 +317,8 @@ def _segment_lower_bounds(cands, n, pair_cost, h):
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
                     node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
-                    max_angle=math.radians(15), polygon_ends_only=True, hinge_credit=0.0, distinct=True, deadline=None):
+                    max_angle=math.radians(15), polygon_ends_only=True, hinge_credit=0.0, distinct=True, deadline=None,
+                    halvings=1):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
 
     Enumerative branch and bound: start on shape 0 at an origin (each of the lmax segments
@@ -274,7 +330,8 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     connection constraints (a smaller search tree), and alone decides the many ties of straight
     or circular boundaries, where every pairing has Q̄ = 0; `end_cost` per pair end anchored at
     no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
-    the shapes' corners determine; `hinge_credit` is taken off each hinge pair's cost (`is_hinge`).
+    the shapes' corners determine; `hinge_credit` is taken off each hinge pair's cost (`is_hinge`);
+    `halvings` as polygon_ends'.
     The search stops at `deadline` (time.monotonic()) if it is given and passed first.
     Each origin finds the best partitions again: with `distinct` each is held once among the
     `keep` best, else every find takes a place (so a partition found from `keep` origins keeps out
@@ -283,7 +340,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     ((sa, s, L), (sb, t, L), Q̄, mirror)."""
     n = [len(e) for e in edges]
     cands = candidate_pairs(edges, lmin, lmax, h, allow_flip, cutoff, end_cost=end_cost, max_angle=max_angle,
-                            polygon_ends_only=polygon_ends_only, hinge_credit=hinge_credit)
+                            polygon_ends_only=polygon_ends_only, hinge_credit=hinge_credit, halvings=halvings)
     seg_lb = _segment_lower_bounds(cands, n, pair_cost, h)
     if any(np.isinf(x).any() for x in seg_lb):
         return []

@@ -5,9 +5,10 @@ kerf.approx-dissection/1 document plus the pictures' panels.  Each two-shape par
 interval ends off the sample grid (correspond.snap_ends) and gets its own samples: a shape's
 samples are arc positions along its outline, one set per partition.  Straight-edged polygons are
 searched differently (beyond the paper, whose inputs are drawings): a resolution that puts their
-corners and half edges on samples (aligned_segments), interval ends only where polygon cuts fall
-(correspond.polygon_ends) and on the grid, and many partitions screened by the near-exact pass for an
-exact answer before the paper's pass (POLYGON_PARTITIONS).  Search runs at a low
+corners and half edges (with three pieces or more, quarter edges) on samples (aligned_segments),
+interval ends only where polygon cuts fall (correspond.polygon_ends) and on the grid, and many
+partitions screened by the near-exact pass for an exact answer before the paper's pass
+(POLYGON_PARTITIONS).  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
@@ -22,7 +23,8 @@ from shapely.geometry import Point, Polygon
 from host.dissect.approx import model
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import (best_group_partitions, best_partitions, edge_vectors, groups_from_pairs,
-                                            partition_key, snap_ends)
+                                            mirror_centre, partition_key, rotation_shifts, snap_ends,
+                                            symmetric_key)
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
@@ -177,10 +179,12 @@ def equal_parity(counts, arcs, lengths, shared):
 # partition ranked 260th of 401 among the ties (by pair counts; by hinges it is first)
 POLYGON_PARTITIONS = 512
 POLYGON_SCREEN = 8  # × partitions: each ranking's partitions in the first screen (a 20 000-node §5.1 search)
-# the wider §5.1 search (200 000 nodes) takes about 20 s on the bench's polygons (85 s on a parallelogram ↔ rectangle)
-# and stops at the end of the near-exact share: it starts only with at least this much of that share left (3 × 2 ↔
-# square with a 60 s limit: before it watched the clock it started late and the run took 78.5 s)
-POLYGON_WIDER_SECONDS = 25.0
+# the wider §5.1 search (200 000 nodes, both rankings) takes 4–10 s on the bench's polygons and stops at the end of
+# the near-exact share: it starts only with at least this much of that share left (before it watched the clock, 3 × 2
+# ↔ square with a 60 s limit started it late and the run took 78.5 s).  At 25 s (when the search took about 20 s) the
+# equilateral triangle ↔ 2 × √3/2 (K = 3, 60 s limit, 2 workers) had 22 s left after its first screen and no wider
+# search, and no dissection; at 10 s, exact in 40 s (the wider search's 21st partition)
+POLYGON_WIDER_SECONDS = 10.0
 # partners tried per interval in the wider search: every straight pairing has Q̄ = 0, so partners tie and the true
 # one may sit far down the list (the right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2: 16th of 24 from one side,
 # 14th from the other; at 16 the true partition was not among 1 774 partitions of 2 000 000 nodes, at 24 it ranks 4th)
@@ -206,13 +210,13 @@ MOSTLY_WHOLE = 0.6
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
-def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
+def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, halvings=1):
     """The search's segment total: for straight-edged polygons (shapes.straight_edged) the total
-    nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
-    number of segments (within `tol` of one), else the nearest at which every edge is, else the
-    nearest at which the most edges and half edges are, if that is at least MOSTLY_WHOLE of them, else
-    `segments`.  Only the grid edges count (shapes.grid_edges): the others get even counts
-    (even_off_grid).
+    nearest `segments`, within a factor 1 ± spread, at which every edge and half edge (with `halvings`
+    2, first every quarter edge too) is a whole number of segments (within `tol` of one), else the
+    nearest at which every edge is, else the nearest at which the most edges and half edges are, if that
+    is at least MOSTLY_WHOLE of them, else `segments`.  Only the grid edges count (shapes.grid_edges):
+    the others get even counts (even_off_grid).
 
     Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
@@ -220,7 +224,9 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     holds the true pairs; at 100 (h = 0.5) it is found.  One slanted edge of irrational length makes
     no total align them all (a right trapezoid (0,0), (6,0), (4,3), (0,3) ↔ 10 × 1.5: at 96 no dissection
     in 60 s; at 79, where all but the slanted edge and the 0.75 halves are whole, exact in 6.9 s); its own
-    count need not be whole, only equal to its partner's (discretise).  Outlines with curves keep `segments`."""
+    count need not be whole, only equal to its partner's (discretise).  Quarters (correspond.polygon_ends):
+    the equilateral triangle of side 2 ↔ 2 × √3/2 (K = 3) takes 92 (16 segments a side) instead of 82 (14,
+    quarters 3.5).  Outlines with curves keep `segments`."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return segments
@@ -231,13 +237,14 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
     lengths = np.r_[runs, runs / 2]
     whole = {}
-    for part in (lengths, runs):
+    for part in [np.r_[runs, runs / 2, runs / 4]] * (halvings >= 2) + [lengths, runs]:
         for n in near:
             k = part * n / total
             ok = (np.abs(k - np.round(k)) <= tol) & (np.round(k) >= 1)
             if ok.all():
                 return n
-            whole.setdefault(n, int(ok.sum()))
+            if part is lengths:
+                whole[n] = int(ok.sum())
     best = max(near, key=lambda n: whole[n])  # `near` is in order of preference: the first of the most
     return best if whole[best] >= MOSTLY_WHOLE * len(lengths) else segments
 
@@ -332,21 +339,26 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
     outlines = [s["outline"] for s in scaled]
-    segments = segments or aligned_segments(outlines)
+    # a half edge's cut needs two pieces, a quarter's three (correspond.polygon_ends)
+    halvings = 2 if K >= 3 else 1
+    segments = segments or aligned_segments(outlines, halvings=halvings)
     pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
     lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h))
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
+    # partitions the shapes' symmetries map onto each other are screened once
+    turns, mirrors = rotation_shifts(edges_lo), mirror_centre(edges_lo)
 
     def ranked_polygon_partitions(keep, node_limit, plain_partners, until, skip=()):
         """The polygon partitions of the two rankings, by pair counts and by hinges (HINGE_CREDIT, with
-        POLYGON_PARTNERS partners), taken in turn (interleaved)."""
+        POLYGON_PARTNERS partners), taken in turn (interleaved), one of each set of images under the shapes'
+        symmetries (correspond.symmetric_key)."""
         return interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
                                              pair_cost=0.3, keep=keep, node_limit=node_limit, max_partners=partners,
-                                             hinge_credit=credit, deadline=until)
+                                             hinge_credit=credit, deadline=until, halvings=halvings)
                              for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))),
-                           skip=skip)
+                           skip=skip, key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
 
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     polygon_search = False
@@ -536,15 +548,16 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     return doc
 
 
-def interleaved(*rankings, skip=()):
-    """The partitions of several rankings taken in turn (first of each, then second of each, …), each once,
-    none that is in `skip`."""
-    seen = {partition_key(pp) for pp in skip}
+def interleaved(*rankings, skip=(), key=partition_key):
+    """The partitions of several rankings taken in turn (first of each, then second of each, …), each once
+    (by `key`: with correspond.symmetric_key, once per set of images under the shapes' symmetries), none that
+    is in `skip`."""
+    seen = {key(pp) for pp in skip}
     out = []
     for pp in itertools.chain.from_iterable(itertools.zip_longest(*rankings)):
-        key = pp is not None and partition_key(pp)
-        if key and key not in seen:
-            seen.add(key)
+        key_pp = pp is not None and key(pp)
+        if key_pp and key_pp not in seen:
+            seen.add(key_pp)
             out.append(pp)
     return out
 

@@ -294,15 +294,19 @@ def edge_runs(pts):
 
 def grid_edges(lengths, max_den=12, rtol=1e-6):
     """Which polygon edges share the segment grid: the largest class of edges whose lengths are
-    small-integer multiples of one another (ratio p/q, q ≤ max_den), or None when no class holds two
-    different lengths (then no grid is assumed and every edge counts as on it).
+    small-integer multiples of one another (ratio p/q, q ≤ max_den); when no class holds two different
+    lengths, the edges of one length if they are more than half of all and some edge is incommensurable
+    with them; else None (then no grid is assumed and every edge counts as on it).
 
     Why: an exact dissection of polygons cuts an edge at sums and differences of the lengths
     commensurable with it, and an incommensurable edge (the legs of (0,0), (4,0), (2,2) against its
     4-unit base) only at its middle; a segment total can make the one kind whole, and the other is
     only ever whole by chance (at 87 segments the legs are 12.01 and the base 16.98: its middle,
     where the parallelogram (0,0), (4,0), (5,1), (1,1) is cut, fell between samples).  Equal lengths
-    alone (glued edges of construct.py's straight triangles) are no grid: their ratios are all 1."""
+    alone (glued edges of construct.py's straight triangles) are no grid: their ratios are all 1 — unless
+    most edges have that length and the others are off it: the equilateral triangle of side 2 ↔ 2 × √3/2
+    (five edges of 2, two of √3/2), where the short sides get even counts and the 2s can have whole
+    quarters (dissect.aligned_segments)."""
     x = np.asarray(lengths, float)
     n = len(x)
     parent = list(range(n))
@@ -328,6 +332,11 @@ def grid_edges(lengths, max_den=12, rtol=1e-6):
         key = (int(members.sum()), float(x[members].sum()))
         if best is None or key > best[0]:
             best = (key, members)
+    if best is None:
+        counts = np.bincount(labels, minlength=n)
+        c = int(np.argmax(counts))
+        if 2 * counts[c] > n and counts[c] < n:
+            return labels == c
     return None if best is None else best[1]
 
 
