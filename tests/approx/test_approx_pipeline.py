@@ -292,7 +292,7 @@ def test_equilateral_triangle_and_rectangle_are_cut_at_quarter_edges():
     shapes = _equilateral_and_rectangle()
     outlines = [s["outline"] for s in shapes]
     # the sides of 2 are the grid (the √3/2 ones even, 6 segments): 16 segments a side, whole quarters (at 82, 14)
-    assert aligned_segments(outlines) == aligned_segments(outlines, halvings=2) == 94
+    assert aligned_segments(outlines) == 94
     n, pairs = _pairs_at(shapes, EQ_CUTS)
     pts, h, arcs = discretise(shapes, n)
     assert [int(c) for c in arcs[0]] == [16, 16, 16] and [int(c) for c in arcs[1]] == [16, 6, 16, 6]

@@ -5,8 +5,8 @@ kerf.approx-dissection/1 document plus the pictures' panels.  Each two-shape par
 interval ends off the sample grid (correspond.snap_ends) and gets its own samples: a shape's
 samples are arc positions along its outline, one set per partition.  Straight-edged polygons are
 searched differently (beyond the paper, whose inputs are drawings): a resolution that puts their
-corners and half edges (with three pieces or more, quarter edges) on samples (aligned_segments),
-interval ends only where polygon cuts fall (correspond.polygon_ends) and on the grid, and many
+corners and half edges on samples (aligned_segments), interval ends only where polygon cuts fall
+(correspond.polygon_ends: with three pieces or more at quarter edges too) and on the grid, and many
 partitions screened by the near-exact pass for an exact answer before the paper's pass
 (POLYGON_PARTITIONS).  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
@@ -210,13 +210,13 @@ MOSTLY_WHOLE = 0.6
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
-def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, halvings=1):
+def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     """The search's segment total: for straight-edged polygons (shapes.straight_edged) the total
-    nearest `segments`, within a factor 1 ± spread, at which every edge and half edge (with `halvings`
-    2, first every quarter edge too) is a whole number of segments (within `tol` of one), else the
-    nearest at which every edge is, else the nearest at which the most edges and half edges are, if that
-    is at least MOSTLY_WHOLE of them, else `segments`.  Only the grid edges count (shapes.grid_edges):
-    the others get even counts (even_off_grid).
+    nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
+    number of segments (within `tol` of one), else the nearest at which every edge is, else the
+    nearest at which the most edges and half edges are, if that is at least MOSTLY_WHOLE of them, else
+    `segments`.  Only the grid edges count (shapes.grid_edges): the others get even counts
+    (even_off_grid).
 
     Why: an exact dissection of polygons cuts their edges at sums, differences and halves of edge
     lengths, and corresponding intervals need equal segment counts.  9 × 4 ↔ 6 × 6 (the one-step
@@ -224,9 +224,10 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, halvin
     holds the true pairs; at 100 (h = 0.5) it is found.  One slanted edge of irrational length makes
     no total align them all (a right trapezoid (0,0), (6,0), (4,3), (0,3) ↔ 10 × 1.5: at 96 no dissection
     in 60 s; at 79, where all but the slanted edge and the 0.75 halves are whole, exact in 6.9 s); its own
-    count need not be whole, only equal to its partner's (discretise).  Quarters (correspond.polygon_ends):
-    the equilateral triangle of side 2 ↔ 2 × √3/2 (K = 3) takes 92 (16 segments a side) instead of 82 (14,
-    quarters 3.5).  Outlines with curves keep `segments`."""
+    count need not be whole, only equal to its partner's (discretise).  Not quarters too (correspond.polygon_ends
+    marks them where they are whole): wanting every grid edge's quarters whole moved the isosceles triangle
+    (0,0), (3,0), (1.5,2) ↔ 3 × 1 (K = 3) from 64 to 128 segments for the legs' quarters, where no cut falls.
+    Outlines with curves keep `segments`."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return segments
@@ -237,14 +238,13 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, halvin
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
     lengths = np.r_[runs, runs / 2]
     whole = {}
-    for part in [np.r_[runs, runs / 2, runs / 4]] * (halvings >= 2) + [lengths, runs]:
+    for part in (lengths, runs):
         for n in near:
             k = part * n / total
             ok = (np.abs(k - np.round(k)) <= tol) & (np.round(k) >= 1)
             if ok.all():
                 return n
-            if part is lengths:
-                whole[n] = int(ok.sum())
+            whole.setdefault(n, int(ok.sum()))
     best = max(near, key=lambda n: whole[n])  # `near` is in order of preference: the first of the most
     return best if whole[best] >= MOSTLY_WHOLE * len(lengths) else segments
 
@@ -341,7 +341,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     outlines = [s["outline"] for s in scaled]
     # a half edge's cut needs two pieces, a quarter's three (correspond.polygon_ends)
     halvings = 2 if K >= 3 else 1
-    segments = segments or aligned_segments(outlines, halvings=halvings)
+    segments = segments or aligned_segments(outlines)
     pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
