@@ -200,14 +200,13 @@ def symmetric_key(partition, shifts, n, mirrors=None):
     true partition at 68th, 78th and 80th of the hinge ranking's 512 (dissect.HINGE_CREDIT), behind 70 partitions
     of one lower cost that are the turns of a few."""
     flips = [False] + ([True] if mirrors is not None and all(c is not None for c in mirrors) else [])
-    images = []
-    for flip in flips:
-        for turn in itertools.product(*[[0] + list(k) for k in shifts]):
-            def image(a, i, L):
-                if flip:
-                    i = mirrors[a] - i - L
-                return a, (i + turn[a]) % n[a], L
-            images.append(tuple(sorted(tuple(sorted(image(*iv) for iv in (q[0], q[1]))) for q in partition)))
+
+    def image(flip, turn):
+        return tuple(sorted(tuple(sorted((a, (((mirrors[a] - i - L) if flip else i) + turn[a]) % n[a], L)
+                                         for a, i, L in (q[0], q[1])))
+                            for q in partition))
+
+    images = (image(flip, turn) for flip in flips for turn in itertools.product(*[[0] + list(k) for k in shifts]))
     return frozenset(frozenset(pair) for pair in min(images))
 
 

@@ -306,7 +306,7 @@ def grid_edges(lengths, max_den=12, rtol=1e-6):
     alone (glued edges of construct.py's straight triangles) are no grid: their ratios are all 1 — unless
     most edges have that length and the others are off it: the equilateral triangle of side 2 ↔ 2 × √3/2
     (five edges of 2, two of √3/2), where the short sides get even counts and the 2s can have whole
-    quarters (dissect.aligned_segments)."""
+    quarters (correspond.polygon_ends)."""
     x = np.asarray(lengths, float)
     n = len(x)
     parent = list(range(n))
