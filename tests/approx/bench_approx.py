@@ -57,6 +57,8 @@ def polygon_pairs():
             ("isosceles triangle ↔ 4 × 1 (both legs' middles)", [polygon("isosceles", [[0, 0], [4, 0], [2, 2]]), rect(4, 1)], 3),
             ("equilateral triangle ↔ 2 × √3/2 (quarter edges)", [polygon("equilateral", [[0, 0], [2, 0], [1, math.sqrt(3)]]),
                                                                 rect(2, math.sqrt(3) / 2)], 3),
+            ("isosceles triangle (0,0), (2,0), (1,4) ↔ 2 × 2 (the square's quarters)",
+             [polygon("tall", [[0, 0], [2, 0], [1, 4]]), rect(2, 2)], 3),
             ("3 × 2 ↔ square", [rect(3, 2), rect(math.sqrt(6), math.sqrt(6))], 3),
             ("equilateral triangle ↔ square (Dudeney)", [tri, rect(1, 1)], 4),
             ("straight triangles, exact_pair K=3 seed 0 (amp=0)", list(exact_pair(3, 0, amp=0.0)[:2]), 3),

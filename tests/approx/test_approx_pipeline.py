@@ -175,13 +175,14 @@ def test_polygon_partitions_are_screened_one_per_process_with_the_same_answer():
     assert docs[0]["pieces"] == docs[1]["pieces"]
 
 
-def _pairs_at(shapes, spec):
+def _pairs_at(shapes, spec, quarters=False):
     """Correspondences given as arc positions ((shape, from, to), (shape, from, _)), as dissect's
-    `correspondences` in samples of the resolution dissect picks for these shapes."""
+    `correspondences` in samples of the resolution dissect picks for these shapes (`quarters`: with three
+    pieces or more)."""
     from host.dissect.approx.dissect import discretise
     from host.dissect.approx.shapes import arc_lengths
 
-    n = aligned_segments([s["outline"] for s in shapes])
+    n = aligned_segments([s["outline"] for s in shapes], quarters=quarters)
     pts, _, _ = discretise(shapes, n)
     cum = [arc_lengths(p) for p in pts]  # sample i at cum[i]; cum[-1] the perimeter
 
@@ -312,3 +313,61 @@ def test_equilateral_triangle_and_rectangle_with_the_true_correspondences():
     doc = dissect(list(shapes), 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
     assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
     assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
+# the isosceles triangle (0,0), (2,0), (1,4) ↔ 2 × 2 in three pieces, cut as the equilateral one: the square's top
+# meets the cuts a quarter of the way along, where the base and the square's sides (the length most edges have)
+# need whole quarters
+_Q17 = math.sqrt(17)
+TALL_CUTS = [((0, 0, 2), (1, 0, 0)), ((0, 2, 2 + _Q17 / 2), (0, 2 + _Q17 / 2, 0)),
+             ((0, 2 + _Q17, 2 + 1.5 * _Q17), (0, 2 + 1.5 * _Q17, 0)),
+             ((1, 2, 4), (1, 6, 0)), ((1, 4, 4.5), (1, 4.5, 0)), ((1, 5, 5.5), (1, 5.5, 0))]
+
+
+def _tall_triangle_and_square():
+    return _poly("tall", [[0, 0], [2, 0], [1, 4]]), _rect("s", 2, 2)
+
+
+def test_tall_triangle_and_square_get_whole_quarters_with_three_pieces():
+    from host.dissect.approx.correspond import best_partitions, edge_vectors, partition_key as key
+    from host.dissect.approx.dissect import HINGE_CREDIT, POLYGON_PARTITIONS, POLYGON_PARTNERS, discretise, quartered
+
+    shapes = _tall_triangle_and_square()
+    outlines = [s["outline"] for s in shapes]
+    assert sorted(quartered([2, 2, 2, 2, 2, _Q17, _Q17])) == [2] * 5
+    assert len(quartered([3, 3, 1, 1])) == 0  # two lengths as common: no quarters
+    # without quarters the sides of 2 are 10 segments (quarters 2.5); with them 8
+    assert aligned_segments(outlines) == 91
+    n, pairs = _pairs_at(shapes, TALL_CUTS, quarters=True)
+    assert n == 73
+    pts, h, arcs = discretise(shapes, n)
+    assert [int(c) for c in arcs[0]] == [8, 16, 16] and [int(c) for c in arcs[1]] == [8, 8, 8, 8]
+    lo, hi = interval_limits([len(p) for p in pts], 3, feature=polygon_feature(outlines, h, quarters=True))
+    assert lo == 2 and min(a[2] for a, _, _, _ in pairs) == 2  # the quarters' pairs are 2 segments long
+    assert polygon_feature(outlines, h) > 2.0
+    edges = [edge_vectors(p) / h for p in pts]
+    ranked = best_partitions(edges, lo, hi, 1.0, max_pairs=8, pair_cost=0.3, keep=POLYGON_PARTITIONS,
+                             node_limit=200_000, max_partners=POLYGON_PARTNERS, hinge_credit=HINGE_CREDIT, halvings=2)
+    assert key(pairs) in [key(p) for p in ranked]
+
+
+def test_tall_triangle_and_square_with_the_true_correspondences():
+    shapes = _tall_triangle_and_square()
+    n, pairs = _pairs_at(shapes, TALL_CUTS, quarters=True)
+    doc = dissect(list(shapes), 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
+    assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
+def test_the_two_polygon_rankings_side_by_side_equal_them_one_after_the_other():
+    from host.dissect.approx.correspond import edge_vectors
+    from host.dissect.approx.dissect import HINGE_CREDIT, _rankings, discretise
+
+    shapes = _equilateral_and_rectangle()
+    pts, h, _ = discretise(shapes, 94)
+    edges = [edge_vectors(p) / h for p in pts]
+    jobs = [dict(edges=edges, lmin=3, lmax=37, h=1.0, max_pairs=8, pair_cost=0.3, keep=32, node_limit=20000,
+                 max_partners=6, hinge_credit=credit, halvings=2) for credit in (0.0, HINGE_CREDIT)]
+    both = _rankings(jobs, 2)
+    assert [len(r) for r in both] == [32, 32] and both[0] != both[1]
+    assert both == _rankings(jobs, 1)

@@ -185,6 +185,12 @@ POLYGON_SCREEN = 8  # × partitions: each ranking's partitions in the first scre
 # equilateral triangle ↔ 2 × √3/2 (K = 3, 60 s limit, 2 workers) had 22 s left after its first screen and no wider
 # search, and no dissection; at 10 s, exact in 40 s (the wider search's 21st partition)
 POLYGON_WIDER_SECONDS = 10.0
+# each polygon partition's first look in the screen, seconds; the ones that use it up are screened again after all
+# had theirs.  The true partitions of the bench's polygons and of the triangle ↔ rectangle pairs outside it end
+# their near-exact pass within 0.3–1.1 s, while a wrong partition's tree may take up to the share's limit:
+# the equilateral triangle ↔ 2 × √3/2 (120 s) screened 53 partitions in 83.6 s of both processes, 56.1 s of it
+# within the first 1.5 s of each
+POLYGON_LOOK_SECONDS = 1.5
 # partners tried per interval in the wider search: every straight pairing has Q̄ = 0, so partners tie and the true
 # one may sit far down the list (the right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2: 16th of 24 from one side,
 # 14th from the other; at 16 the true partition was not among 1 774 partitions of 2 000 000 nodes, at 24 it ranks 4th)
@@ -210,7 +216,24 @@ MOSTLY_WHOLE = 0.6
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
 
 
-def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
+def quartered(runs):
+    """The edge lengths whose quarters a three-piece cut meets: those of the length most edges have (one
+    length, held by more edges than any other), or none.
+
+    Why: a triangle ↔ rectangle cut at half height turns the top's halves down about the legs' middles; the
+    rectangle's edges as long as the base then meet cuts a quarter of the way along (the triangle
+    (0,0), (2,0), (1,4) ↔ 2 × 2: at 91 segments its 2-unit edges are 10 and the quarters fell between samples;
+    the base and the square's four sides are the 2s)."""
+    runs = np.asarray(runs, float)
+    if len(runs) == 0:
+        return runs
+    values, counts = np.unique(np.round(runs / runs.max(), 6), return_index=False, return_counts=True)
+    if np.sum(counts == counts.max()) > 1:
+        return np.zeros(0)
+    return runs[np.round(runs / runs.max(), 6) == values[np.argmax(counts)]]
+
+
+def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, quarters=False):
     """The search's segment total: for straight-edged polygons (shapes.straight_edged) the total
     nearest `segments`, within a factor 1 ± spread, at which every edge and half edge is a whole
     number of segments (within `tol` of one), else the nearest at which every edge is, else the
@@ -227,7 +250,8 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     count need not be whole, only equal to its partner's (discretise).  Not quarters too (correspond.polygon_ends
     marks them where they are whole): wanting every grid edge's quarters whole moved the isosceles triangle
     (0,0), (3,0), (1.5,2) ↔ 3 × 1 (K = 3) from 64 to 128 segments for the legs' quarters, where no cut falls.
-    Outlines with curves keep `segments`."""
+    With `quarters` (three pieces or more) the first choice also has the quarters of the edges of the commonest
+    length whole (`quartered`).  Outlines with curves keep `segments`."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return segments
@@ -238,7 +262,7 @@ def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05):
     near = sorted(range(int(segments * (1 - spread)), int(segments * (1 + spread)) + 1), key=lambda n: (abs(n - segments), n))
     lengths = np.r_[runs, runs / 2]
     whole = {}
-    for part in (lengths, runs):
+    for part in ([np.r_[lengths, quartered(runs) / 4]] if quarters else []) + [lengths, runs]:
         for n in near:
             k = part * n / total
             ok = (np.abs(k - np.round(k)) <= tol) & (np.round(k) >= 1)
@@ -272,13 +296,14 @@ def interval_limits(counts, K, lmin=None, lmax=None, feature=None):
     return lo, max(lo, min(hi, min(counts) - lo))
 
 
-def polygon_feature(outlines, h):
+def polygon_feature(outlines, h, quarters=False):
     """For straight-edged polygons (shapes.straight_edged), the shortest edge or positive difference
     of two edges' lengths of at least one segment, in segments of length h; None for other outlines.
     Differences are taken between grid edges only (shapes.grid_edges), and an edge off the grid counts
     with its half, where it is cut (even_off_grid): the difference of incommensurable lengths is no cut.
     The right trapezoid (0,0), (4,0), (2,2), (0,2) ↔ 3 × 2 (K = 2): 3 − 2√2 made the minimum interval 2
-    segments and the true partition was not among 276; with 6 (one unit) it is found."""
+    segments and the true partition was not among 276; with 6 (one unit) it is found.  With `quarters`, the
+    quarters of the edges of the commonest length (`quartered`) count too."""
     runs = polygon_edge_lengths(outlines)
     if runs is None:
         return None
@@ -288,7 +313,10 @@ def polygon_feature(outlines, h):
     if grid is not None:
         runs, off = runs[grid], runs[~grid] / 2
     diffs = np.abs(runs[:, None] - runs[None, :]).ravel()
-    return float(min(runs.min(), off.min(initial=np.inf), diffs[diffs >= 1.0].min(initial=np.inf)))
+    # rounded: aligned_segments made them whole where it could, and h is the mean over edges evened off the grid
+    fourths = np.round(quartered(runs) / 4) if quarters else np.zeros(0)
+    return float(min(runs.min(), off.min(initial=np.inf), diffs[diffs >= 1.0].min(initial=np.inf),
+                     fourths.min(initial=np.inf)))
 
 
 def edge_weights(weights_doc, shapes, pts_hi):
@@ -341,11 +369,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     outlines = [s["outline"] for s in scaled]
     # a half edge's cut needs two pieces, a quarter's three (correspond.polygon_ends)
     halvings = 2 if K >= 3 else 1
-    segments = segments or aligned_segments(outlines)
+    segments = segments or aligned_segments(outlines, quarters=halvings == 2)
     pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
     edges_lo = [edge_vectors(p) / h for p in pts_lo]
-    lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h))
+    lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h, quarters=halvings == 2))
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts_lo)]
     # partitions the shapes' symmetries map onto each other are screened once
     turns, mirrors = rotation_shifts(edges_lo), mirror_centre(edges_lo)
@@ -354,11 +382,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         """The polygon partitions of the two rankings, by pair counts and by hinges (HINGE_CREDIT, with
         POLYGON_PARTNERS partners), taken in turn (interleaved), one of each set of images under the shapes'
         symmetries (correspond.symmetric_key)."""
-        return interleaved(*(best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
-                                             pair_cost=0.3, keep=keep, node_limit=node_limit, max_partners=partners,
-                                             hinge_credit=credit, deadline=until, halvings=halvings)
-                             for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))),
-                           skip=skip, key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
+        jobs = [dict(edges=edges_lo, lmin=lo, lmax=hi, h=1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
+                     keep=keep, node_limit=node_limit, max_partners=partners, hinge_credit=credit, deadline=until,
+                     halvings=halvings)
+                for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))]
+        return interleaved(*_rankings(jobs, workers), skip=skip, key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
 
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     polygon_search = False
@@ -431,6 +459,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         st["partition"] = pi
         st["seconds"] = round(st.pop("_seconds"), 2)
         if keep_stats:
+            # a polygon partition screened again replaces its first look
+            all_stats[:] = [s for s in all_stats if s.get("partition") != pi]
             all_stats.append(st)
         if log:
             log(f"correspondences {pi} ({'+'.join(passes)}): M={st['M']} stats={st} best="
@@ -449,34 +479,39 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         near_end = t0 + NEAR_SHARE * time_limit
         screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
 
-        def screen(first):
+        def screen(jobs, look=None):
+            """Screens the partitions `jobs` in order; (exact found, the partitions whose search ran to a time
+            limit of `look` seconds, not to its end)."""
             # one partition per worker process (each searched by one process): the trees of wrong partitions are
             # too small to share out, and two workers on one tree screened fewer partitions than one
             # (isosceles triangle ↔ 4 × 1, 90 s: 98 against 108)
             global _SCREENING
             # the workers inherit the partitions through fork and build each problem themselves, so the parent does
             # not build and pickle every partition's problem (up to POLYGON_PARTITIONS) before the first hit
-            _SCREENING = (problem_of, ctx, points, near_end, len(parts), seed)
-            jobs = range(first, len(parts))
-            pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(parts) - first > 1 else None
+            _SCREENING = (problem_of, ctx, points, near_end, seed, look)
+            jobs = [(pi, len(jobs) - j) for j, pi in enumerate(jobs)]
+            pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(jobs) > 1 else None
+            unfinished = []
             try:
                 for pi, res in (pool.imap(_screen_one, jobs) if pool else map(_screen_one, jobs)):
                     if res is None:
-                        return False  # the near-exact share ended before this partition started
+                        return False, unfinished  # the near-exact share ended before this partition started
                     sols, st = res
                     screened["count"] += 1
                     screened["seconds"] = round(screened["seconds"] + st["_seconds"], 2)
+                    if st.pop("_cut"):
+                        unfinished.append(pi)
                     # the worker's problem holds its caches: the solutions' problem is built again here
                     if searched(pi, problem_of(pi) if sols else None, sols, st, ("near",), pi < partitions):
-                        return True
-                return False
+                        return True, unfinished
+                return False, unfinished
             finally:
                 _SCREENING = None
                 if pool is not None:
                     pool.terminate()
                     pool.join()
 
-        exact = screen(0)
+        exact, later = screen(range(len(parts)), POLYGON_LOOK_SECONDS)
         if not exact and near_end - time.monotonic() >= POLYGON_WIDER_SECONDS:
             more = ranked_polygon_partitions(POLYGON_PARTITIONS, 200_000, POLYGON_PARTNERS, near_end, skip=pair_parts)
             first = len(parts)
@@ -484,7 +519,10 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             positions.extend([grid] * len(more))
             points.extend([points[0]] * len(more))  # every polygon partition has its ends on the grid
             parts.extend(groups(pp, points[0]) for pp in more)
-            exact = screen(first)
+            exact, unfinished = screen(range(first, len(parts)), POLYGON_LOOK_SECONDS)
+            later += unfinished
+        if not exact and later:
+            exact, _ = screen(later)
         all_stats.append(screened)
         for pi in range(0 if exact else min(partitions, len(parts))):
             now = time.monotonic()
@@ -562,24 +600,44 @@ def interleaved(*rankings, skip=(), key=partition_key):
     return out
 
 
-_SCREENING = None  # (problem_of, ctx, points, near_end, partitions, seed) of the screen under way: _screen_one's data
+def _ranking(job):
+    return best_partitions(**job)
+
+
+def _rankings(jobs, workers):
+    """best_partitions for each job (its keyword arguments), the jobs run side by side on up to `workers`
+    processes: the two polygon rankings are independent, and with short intervals each takes half a minute
+    (isosceles (0,0), (3,0), (1.5,2) ↔ 3 × 1: 31.6 and 32.9 s one after the other)."""
+    if workers < 2 or len(jobs) < 2:
+        return [_ranking(job) for job in jobs]
+    with mp.get_context("fork").Pool(min(workers, len(jobs))) as pool:
+        return pool.map(_ranking, jobs)
+
+
+_SCREENING = None  # (problem_of, ctx, points, near_end, seed, look) of the screen under way: _screen_one's data
 
 
 def _screen_one(job):
     """The near-exact pass on one polygon partition, in one process: (pi, (solutions, stats) or None when
-    the near-exact share ended before it started).  Its share of the time left is as if the partitions were
-    searched one after the other, at most 8 partitions' shares (a wrong partition's tree is mostly exhausted in
-    under 0.5 s)."""
-    pi = job
-    problem_of, ctx, points, near_end, n_parts, seed = _SCREENING
+    the near-exact share ended before it started).  Its share of the time left is as if the `left` partitions
+    still to screen were searched one after the other, at most 8 partitions' shares (a wrong partition's tree
+    is mostly exhausted in under 0.5 s), and at most `look` seconds when that is given; stats["_cut"] tells
+    whether the search used its share up (it is then screened again, when every partition has had its look)."""
+    pi, left = job
+    problem_of, ctx, points, near_end, seed, look = _SCREENING
     now = time.monotonic()
     if now > near_end:
         return pi, None
     problem = problem_of(pi)
-    until = now + (near_end - now) / min(8, n_parts - pi)
-    sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=1, seed=seed,
+    share = (near_end - now) / min(8, left)
+    if look is not None:
+        share = min(share, look)
+    sols, st = tree_search(problem, dict(ctx, deadline=now + share, points_low=points[pi]), workers=1, seed=seed,
                            passes=("near",))
     st["_seconds"] = time.monotonic() - now
+    # a search that ends by itself returns long before its deadline; one stopped by it ends after at least the
+    # 85 % its expansion may use (search.DRAIN_SHARE)
+    st["_cut"] = not sols and st["_seconds"] >= 0.8 * share
     st["M"] = problem["M"]
     return pi, (sols, st)
 
