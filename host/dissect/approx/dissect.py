@@ -8,7 +8,7 @@ searched differently (beyond the paper, whose inputs are drawings): a resolution
 corners and half edges on samples (aligned_segments), interval ends only where polygon cuts fall
 (correspond.polygon_ends: with three pieces or more at quarter edges too) and on the grid, and many
 partitions screened by the near-exact pass for an exact answer before the paper's pass
-(POLYGON_PARTITIONS).  Search runs at a low
+(POLYGON_PARTITIONS; each first for POLYGON_LOOK_SECONDS).  Search runs at a low
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
@@ -472,10 +472,11 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     exact = False
     if polygon_search:
         # the near-exact pass screens every partition in rank order (two rankings in turn: by pair counts and by
-        # hinges, HINGE_CREDIT) for NEAR_SHARE of the time, each for at most 1/8 of what is left (a wrong
-        # partition's tree is mostly exhausted in under 0.5 s); when the first POLYGON_SCREEN × partitions of each
-        # hold no exact answer, a wider §5.1 search adds up to POLYGON_PARTITIONS more of each.  The paper's pass
-        # then runs on the first `partitions`.
+        # hinges, HINGE_CREDIT) for NEAR_SHARE of the time, each for at most POLYGON_LOOK_SECONDS and 1/8 of what
+        # is left (a wrong partition's tree is mostly exhausted in under 0.5 s); when the first POLYGON_SCREEN ×
+        # partitions of each hold no exact answer, a wider §5.1 search adds up to POLYGON_PARTITIONS more of each;
+        # then the partitions that used their look up are screened again without it.  The paper's pass then runs
+        # on the first `partitions`.
         near_end = t0 + NEAR_SHARE * time_limit
         screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
 
