@@ -227,10 +227,11 @@ def quartered(runs):
     runs = np.asarray(runs, float)
     if len(runs) == 0:
         return runs
-    values, counts = np.unique(np.round(runs / runs.max(), 6), return_index=False, return_counts=True)
+    ratio = np.round(runs / runs.max(), 6)
+    values, counts = np.unique(ratio, return_counts=True)
     if np.sum(counts == counts.max()) > 1:
         return np.zeros(0)
-    return runs[np.round(runs / runs.max(), 6) == values[np.argmax(counts)]]
+    return runs[ratio == values[np.argmax(counts)]]
 
 
 def aligned_segments(outlines, segments=SEGMENTS, spread=1 / 3, tol=0.05, quarters=False):
@@ -607,8 +608,9 @@ def _ranking(job):
 
 def _rankings(jobs, workers):
     """best_partitions for each job (its keyword arguments), the jobs run side by side on up to `workers`
-    processes: the two polygon rankings are independent, and with short intervals each takes half a minute
-    (isosceles (0,0), (3,0), (1.5,2) ↔ 3 × 1: 31.6 and 32.9 s one after the other)."""
+    processes: the two polygon rankings are independent, and with short intervals they take most of a minute
+    (isosceles (0,0), (3,0), (1.5,2) ↔ 3 × 1, minimum interval 2 segments: 49.4 s side by side to their 200 000
+    nodes; one after the other the near-exact share ended them after 31.6 and 32.9 s)."""
     if workers < 2 or len(jobs) < 2:
         return [_ranking(job) for job in jobs]
     with mp.get_context("fork").Pool(min(workers, len(jobs))) as pool:
