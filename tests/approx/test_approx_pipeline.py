@@ -371,3 +371,20 @@ def test_the_two_polygon_rankings_side_by_side_equal_them_one_after_the_other():
     both = _rankings(jobs, 2)
     assert [len(r) for r in both] == [32, 32] and both[0] != both[1]
     assert both == _rankings(jobs, 1)
+
+
+def test_partitions_that_use_their_first_look_up_are_screened_again(monkeypatch):
+    # with a first look far too short for the staircase's near-exact pass (0.4 s), every partition uses it up;
+    # the exact answer then comes from the second screen, without the look (no wider §5.1 search here)
+    import re
+
+    import host.dissect.approx.dissect as D
+
+    monkeypatch.setattr(D, "POLYGON_LOOK_SECONDS", 0.02)
+    monkeypatch.setattr(D, "POLYGON_WIDER_SECONDS", math.inf)
+    searched = []
+    doc = dissect([_rect("r94", 9, 4), _rect("s6", 6, 6)], 2, time_limit=120, seed=0, workers=1,
+                  log=lambda m: searched.extend(re.findall(r"^correspondences (\d+) \(near\)", m)))
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert searched.count(str(st["correspondence_set"])) == 2  # its first look, then the search that found it
