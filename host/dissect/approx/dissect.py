@@ -387,7 +387,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                      keep=keep, node_limit=node_limit, max_partners=partners, hinge_credit=credit, deadline=until,
                      halvings=halvings)
                 for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))]
-        return interleaved(*_rankings(jobs, workers), skip=skip, key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
+        return interleaved(*_rankings(jobs, workers), skip=skip,
+                           key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
 
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
     polygon_search = False
@@ -481,8 +482,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         near_end = t0 + NEAR_SHARE * time_limit
         screened = {"partition": "screened (near-exact pass)", "count": 0, "seconds": 0.0}
 
-        def screen(jobs, look=None):
-            """Screens the partitions `jobs` in order; (exact found, the partitions whose search ran to a time
+        def screen(order, look=None):
+            """Screens the partitions `order` (indices) in turn; (exact found, the partitions whose search ran to a time
             limit of `look` seconds, not to its end)."""
             # one partition per worker process (each searched by one process): the trees of wrong partitions are
             # too small to share out, and two workers on one tree screened fewer partitions than one
@@ -491,7 +492,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             # the workers inherit the partitions through fork and build each problem themselves, so the parent does
             # not build and pickle every partition's problem (up to POLYGON_PARTITIONS) before the first hit
             _SCREENING = (problem_of, ctx, points, near_end, seed, look)
-            jobs = [(pi, len(jobs) - j) for j, pi in enumerate(jobs)]
+            jobs = [(pi, len(order) - j) for j, pi in enumerate(order)]  # (partition, partitions left)
             pool = mp.get_context("fork").Pool(workers) if workers > 1 and len(jobs) > 1 else None
             unfinished = []
             try:
