@@ -359,6 +359,25 @@ def test_tall_triangle_and_square_with_the_true_correspondences():
     assert doc["stats"]["max_angle_error_deg"] < 0.1
 
 
+# the trapezoid (0,0), (6,0), (5,2), (1,2) ↔ 5 × 2 in three pieces: the corners (0,0)–(0.5,0)–(0.5,1) and
+# (5.5,0)–(6,0)–(5.5,1) turned half a turn about the slanted sides' middles; eight pairs, four of them hinges, and
+# the base's ends half a unit long (2 segments, under the pipeline's minimum interval of 3: docs/performance.md)
+_S5 = math.sqrt(5)
+TRAPEZOID_CUTS = [((0, 0.5, 5.5), (1, 0, 0)), ((0, 6 + _S5, 10 + _S5), (1, 7.5, 0)), ((0, 5.5, 6), (1, 7, 0)),
+                  ((0, 0, 0.5), (1, 11.5, 0)), ((0, 6, 6 + _S5 / 2), (0, 6 + _S5 / 2, 0)),
+                  ((0, 10 + _S5, 10 + 1.5 * _S5), (0, 10 + 1.5 * _S5, 0)), ((1, 5, 6), (1, 6, 0)),
+                  ((1, 12, 13), (1, 13, 0))]
+
+
+def test_trapezoid_and_rectangle_with_the_true_correspondences():
+    shapes = _poly("trapezoid", [[0, 0], [6, 0], [5, 2], [1, 2]]), _rect("r52", 5, 2)
+    n, pairs = _pairs_at(shapes, TRAPEZOID_CUTS, quarters=True)
+    assert len(pairs) == 8 and min(a[2] for a, _, _, _ in pairs) == 2
+    doc = dissect(list(shapes), 3, segments=n, correspondences=[pairs], time_limit=60, seed=0, workers=1)
+    assert all(v >= 0.999 for v in doc["stats"]["iou"]), doc["stats"]["iou"]
+    assert doc["stats"]["max_angle_error_deg"] < 0.1
+
+
 def test_the_two_polygon_rankings_side_by_side_equal_them_one_after_the_other():
     from host.dissect.approx.correspond import edge_vectors
     from host.dissect.approx.dissect import HINGE_CREDIT, _rankings, discretise
