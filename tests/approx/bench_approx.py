@@ -128,7 +128,7 @@ def main():
         rows.append(run(f"constructed exact pair K=4 seed={seed}, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
                         workers=a.workers))
     if not a.quick:
-        for seed in (0, 1):
+        for seed in (0, 1, 3):
             sa, sb, _ = exact_pair(5, seed)
             rows.append(run(f"constructed exact pair K=5 seed={seed}, full pipeline", [sa, sb], 5, time_limit=a.k4_time,
                             workers=a.workers))

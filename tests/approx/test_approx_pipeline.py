@@ -393,13 +393,14 @@ def test_the_two_polygon_rankings_side_by_side_equal_them_one_after_the_other():
 
 
 def test_partitions_that_use_their_first_look_up_are_screened_again(monkeypatch):
-    # with a first look far too short for the staircase's near-exact pass (0.4 s), every partition uses it up;
-    # the exact answer then comes from the second screen, without the look (no wider §5.1 search here)
+    # with no time for a first look every partition uses it up, and the exact answer comes from the second
+    # screen, without the look (no wider §5.1 search here).  Not a short look instead: the staircase's true
+    # partitions need 2 nodes, and a look of 0.02 s found one at once under -n 2 (the test then failed)
     import re
 
     import host.dissect.approx.dissect as D
 
-    monkeypatch.setattr(D, "POLYGON_LOOK_SECONDS", 0.02)
+    monkeypatch.setattr(D, "POLYGON_LOOK_SECONDS", 0.0)
     monkeypatch.setattr(D, "POLYGON_WIDER_SECONDS", math.inf)
     searched = []
     doc = dissect([_rect("r94", 9, 4), _rect("s6", 6, 6)], 2, time_limit=120, seed=0, workers=1,

@@ -330,3 +330,47 @@ def test_coverable_by_lengths():
                                                "intervals": [{"shape": 0, "start": 0, "len": 2},
                                                              {"shape": 1, "start": 0, "len": 2}],
                                                "edges": [np.array([[1.0, 0], [1, 0]]), np.array([[0, 1.0], [0, 1]])]}, 0), 2.0)
+
+
+def _near_pass_ctx(problem, front):
+    pts, h, _ = discretise([BAR, SQUARE], 36)
+    M = problem["M"]
+    d1 = max(1, M // 2)
+    return {"prune": True, "points_low": pts, "h": h, "outlines": [BAR["outline"], SQUARE["outline"]], "keep": 4,
+            "node_limit": 10_000, "leaf_limit": 2000, "frontier_limit": 20000, "deadline": math.inf,
+            "cap": NEAR_EXACT, "order_children": True, "nlp": False, "closure": True, "d1": d1,
+            "d2": max(d1, (3 * M) // 4), "front_depth": front[0]["depth"]}
+
+
+def test_probes_meet_the_walks_leaves_each_once_over_their_rounds(tree, monkeypatch):
+    # with no solution to stop them, the rounds of probes (budgets 8, 64, … nodes a child) end by meeting every
+    # leaf the plain walk meets, each screened once however many rounds reach it
+    from host.dissect.approx import search
+
+    problem, _ = tree
+    front = search.frontier(problem, max(1, problem["M"] // 2), math.inf, 20000)
+    ctx = _near_pass_ctx(problem, front)
+    met = []
+    screen = search.screen_leaf
+    monkeypatch.setattr(search, "screen_leaf", lambda p, n, *a: met.append(search._leaf_key(n)) or screen(p, n, *a))
+    monkeypatch.setattr(search, "evaluate_leaf", lambda *a: None)
+    _, walk = search.expand(problem, front, ctx)
+    walked = list(met)
+    met.clear()
+    _, probes = search.expand(problem, front, dict(ctx, probe=True))
+    assert walked and len(set(walked)) == len(walked)
+    assert len(set(met)) == len(met) and set(met) == set(walked)
+    assert probes["nodes"] > walk["nodes"]  # the later rounds went over the first ones' nodes again
+
+
+def test_the_prober_takes_its_share_first_and_the_walkers_cover_the_frontier():
+    from host.dissect.approx.search import _shares
+
+    front = list(range(11))
+    assert _shares(front, 2) == [[0, 2, 4, 6, 8, 10], [1, 3, 5, 7, 9]]
+    walker, prober = _shares(front, 2, probing=True)
+    assert walker == [0, 2, 4, 6, 8, 10, 1, 3, 5, 7, 9] and prober == [1, 3, 5, 7, 9, 0, 2, 4, 6, 8, 10]
+    *walkers, prober = _shares(front, 3, probing=True)
+    assert prober[:3] == [2, 5, 8] and sorted(prober) == front
+    assert sorted(n for w in walkers for n in w) == front  # the plain walk still reaches every frontier node
+    assert _shares(front, 1, probing=True) == [front]

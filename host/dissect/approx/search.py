@@ -24,8 +24,9 @@ depends only on the seed and the worker count unless the time limit cuts the sea
 Before that schedule a near-exact pass runs it with the threshold capped at NEAR_EXACT (1°),
 children tested and ordered by eq. 3 (ordered_children), no eq. 4–5 tests (NEAR_NLP) and nodes near
 the leaves whose pieces can no longer close pruned (closure.py, CLOSURE_LEVELS), for at most
-NEAR_SHARE of the time; the paper's pass follows only when it finds nothing (beyond the
-paper: see NEAR_EXACT).
+NEAR_SHARE of the time, and with two workers or more one of them probing every frontier node's
+children with small depth-first budgets (PROBE_NODES); the paper's pass follows only when it finds
+nothing (beyond the paper: see NEAR_EXACT).
 """
 import heapq
 import math
@@ -95,6 +96,16 @@ NEAR_NLP = False
 # exact_pair(5, 0) is found in 57 s instead of 196 s.  Two and four levels: 69 and 63 s against three's 63 s
 # (measured before the eq. 3 solve was shared with the closure test, _eq3_and_closure)
 CLOSURE_LEVELS = 3
+# With two workers or more the near-exact pass gives one of them to probes (beyond the paper): it takes the
+# children of each frontier node of its share, then of the rest, and walks each child depth first for at most
+# PROBE_NODES nodes, then again with PROBE_GROWTH times the budget, while the other workers walk their shares
+# and then the prober's (_shares).  Why: where the frontier order is wrong the plain walk spends its time in
+# the subtrees before the right one.  exact_pair(5, 1)'s exact leaf lies under the 14th of 397 frontier nodes,
+# whose 125 children tie at an eq. 3 bound of 0, the true one 92nd; walking, two workers found nothing in 900 s;
+# with the prober 135.7 s.  The cost: exact_pair(5, 0)'s leaf, under a node of the prober's share, comes in
+# 78.8 s instead of 36.8 s (walking that share is faster than probing it there)
+PROBE_NODES = 8
+PROBE_GROWTH = 8
 
 
 def threshold(tau_min, cap=DEG15):
@@ -364,15 +375,27 @@ def expand(problem, nodes, ctx):
                 continue
             record(evaluate_leaf(problem, leaf, stats, ctx, bound))
 
-    def dfs(n):
-        if time.monotonic() > expand_until or stats["nodes"] > ctx["node_limit"]:
-            return
-        if exact_found():
-            return  # an exact dissection here or in another worker: the objective cannot go lower
+    def push(leaf):
+        if seen is not None:
+            if _leaf_key(leaf) in seen:
+                return  # met in an earlier round of probes
+            seen.add(_leaf_key(leaf))
+        queue.push(screen_leaf(problem, leaf, thr(), stats, ctx), leaf)
+
+    def stopped():
+        return time.monotonic() > expand_until or stats["nodes"] > ctx["node_limit"] or exact_found()
+
+    def dfs(n, budget=None):
+        if stopped():
+            return  # out of time or nodes, or an exact dissection here or in another worker
+        if budget is not None:
+            if budget[0] <= 0:
+                return
+            budget[0] -= 1
         stats["nodes"] += 1
         if n["depth"] == M:
             if model.complete_ok(problem, n):
-                queue.push(screen_leaf(problem, n, thr(), stats, ctx), n)
+                push(n)
                 drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
@@ -384,7 +407,7 @@ def expand(problem, nodes, ctx):
             for leaf in leaves:
                 if time.monotonic() > expand_until:
                     return
-                queue.push(screen_leaf(problem, leaf, thr(), stats, ctx), leaf)
+                push(leaf)
             drain()
             return
         if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
@@ -400,12 +423,35 @@ def expand(problem, nodes, ctx):
         # of intervals on one piece make the zig-zag pieces the shape test rejects (dog ↔ bone, 540 s:
         # 1 512 complete solutions screened, 13 under 15°, instead of 335 and 2)
         for ch in ordered_children(problem, n, thr(), stats, order and n["depth"] >= ctx["d1"], ctx["closure"]):
-            dfs(ch)
+            dfs(ch, budget)
 
-    for n in nodes:
-        dfs(n)
+    seen = set() if ctx.get("probe") else None
+    if seen is None:
+        for n in nodes:
+            dfs(n)
+    else:
+        # rounds of probes: every child of every frontier node in turn gets a depth-first budget
+        # of `b` nodes, b growing PROBE_GROWTH-fold a round (the frontier nodes themselves carry no
+        # test: frontier() and the M/2 tests have judged them)
+        b = PROBE_NODES
+        while not stopped() and b <= ctx["node_limit"]:
+            for n in nodes:
+                if stopped():
+                    break
+                if n["depth"] >= d2:
+                    if b == PROBE_NODES:
+                        dfs(n)  # at or below 3M/4: walked whole in the first round
+                    continue
+                stats["nodes"] += 1
+                for ch in ordered_children(problem, n, thr(), stats, order and n["depth"] >= ctx["d1"], ctx["closure"]):
+                    dfs(ch, [b])
+            b *= PROBE_GROWTH
     drain(final=True)
     return sols, stats
+
+
+def _leaf_key(n):
+    return n["pieces"], n["flips"], n["betas"], n["conn"]
 
 
 def _expand_star(args):
@@ -528,7 +574,10 @@ def _schedule(problem, ctx, workers, seed):
         else:
             front = [front[i] for i in sorted(range(len(front)), key=lambda i: (simplicity(front[i]), tie[i]))]
         stats["frontier_kept"] = len(front)
-        results = _parallel(pool, _expand_star, [(problem, front[w::workers], ctx) for w in range(workers)])
+        probing = pool is not None and ctx["order_children"]  # the near-exact pass on two processes or more
+        shares = _shares(front, workers, probing)
+        results = _parallel(pool, _expand_star, [(problem, share, dict(ctx, probe=probing and w == workers - 1))
+                                                 for w, share in enumerate(shares)])
     finally:
         if pool is not None:
             pool.close()
@@ -540,6 +589,18 @@ def _schedule(problem, ctx, workers, seed):
         _add_stats(stats, st)
     sols.sort(key=lambda s: (s["obj"], s["err"]))
     return sols[:ctx["keep"]], stats
+
+
+def _shares(front, workers, probing=False):
+    """Each worker's frontier nodes, in its order: round-robin shares; with `probing` the last worker is the
+    prober (PROBE_NODES), which probes its own share first and then the rest of the frontier, while the walkers
+    walk their shares and then the prober's, split among them (so the plain walk still covers every node)."""
+    shares = [front[w::workers] for w in range(workers)]
+    if not probing or workers < 2:
+        return shares
+    own = shares[-1]
+    rest = [n for i, n in enumerate(front) if i % workers != workers - 1]
+    return [shares[w] + own[w::workers - 1] for w in range(workers - 1)] + [own + rest]
 
 
 def _parallel(pool, fn, jobs):
