@@ -102,8 +102,9 @@ CLOSURE_LEVELS = 3
 # and then the prober's (_shares).  Why: where the frontier order is wrong the plain walk spends its time in
 # the subtrees before the right one.  exact_pair(5, 1)'s exact leaf lies under the 14th of 397 frontier nodes,
 # whose 125 children tie at an eq. 3 bound of 0, the true one 92nd; walking, two workers found nothing in 900 s;
-# with the prober 135.7 s.  The cost: exact_pair(5, 0)'s leaf, under a node of the prober's share, comes in
-# 78.8 s instead of 36.8 s (walking that share is faster than probing it there)
+# with the prober 135.7 s (exact_pair(5, 3): 137.1 s, before none in 300 s).  The cost: exact_pair(5, 0)'s
+# leaf, under a node of the prober's share, comes in 78.8 s instead of 36.8 s (walking that share is faster
+# than probing it there)
 PROBE_NODES = 8
 PROBE_GROWTH = 8
 
