@@ -378,9 +378,10 @@ def expand(problem, nodes, ctx):
 
     def push(leaf):
         if seen is not None:
-            if _leaf_key(leaf) in seen:
+            key = _leaf_key(leaf)
+            if key in seen:
                 return  # met in an earlier round of probes
-            seen.add(_leaf_key(leaf))
+            seen.add(key)
         queue.push(screen_leaf(problem, leaf, thr(), stats, ctx), leaf)
 
     def stopped():
