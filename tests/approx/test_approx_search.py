@@ -374,3 +374,41 @@ def test_the_prober_takes_its_share_first_and_the_walkers_cover_the_frontier():
     assert prober[:3] == [2, 5, 8] and sorted(prober) == front
     assert sorted(n for w in walkers for n in w) == front  # the plain walk still reaches every frontier node
     assert _shares(front, 1, probing=True) == [front]
+
+
+def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch):
+    # exact_pair(3, 0) through the pipeline's §5.1 search: at depth 2 its true node has all three pieces but eq. 3's
+    # rows fix only some of their angles; the chains once took eq. 3's arbitrary θ there and pruned the answer
+    from host.dissect.approx import dissect as pipeline
+    from host.dissect.approx import search
+    from host.dissect.approx.construct import exact_pair
+    from host.dissect.approx.optimize import closure_gaps_of, orientation_angles_of
+
+    class Built(Exception):
+        pass
+
+    def capture(problem, ctx, **kw):
+        raise Built(problem)
+
+    monkeypatch.setattr(pipeline, "tree_search", capture)
+    a, b, _ = exact_pair(3, 0)
+    with pytest.raises(Built) as built:
+        pipeline.dissect([a, b], 3, workers=1, time_limit=60)
+    problem = built.value.args[0]
+    stats, exact, free = search._new_stats(), [], 0
+    stack = [(model.root_node(problem), ())]
+    while stack:  # the 1° tree, eq. 3 pruning only
+        n, up = stack.pop()
+        if model.is_complete(problem, n):
+            if model.complete_ok(problem, n) and search.leaf_bound(problem, n)[0] < 1e-6 and _objective(problem, n) < EXACT:
+                exact.append(up)
+            continue
+        stack.extend((ch, up + (ch,)) for ch in search.ordered_children(problem, n, NEAR_EXACT, stats, True))
+    assert exact
+    for path in exact:
+        for n in path[:-1]:
+            lb, theta, G = orientation_angles_of(problem, n, above=NEAR_EXACT)
+            if theta is not None and len(n["pieces"]) == problem["K"] and not closure_gaps_of(problem, n, theta, G)[2]:
+                free += 1
+            assert closure.closure_possible(problem, n, NEAR_EXACT, EXACT), f"pruned the exact answer at depth {n['depth']}"
+    assert free  # the case: every piece made, an angle still free

@@ -2,11 +2,11 @@
 
 An exact dissection's pieces close: each piece's edge vectors, the targets' under the pieces' angles,
 sum to zero.  Near the leaves eq. 3 fixes the angles, so a node's pieces have known closure gaps
-(optimize.closure_gaps_of), and the intervals still to come must fill them.  Where every piece and its
-angle are known, the test is exact up to tolerances: each unplaced constraint's intervals form a chain
-through the pieces whose vectors follow from the angles (_chains), the chain must end reconstructing
-the constraint's other member, and some choice of one chain per constraint must close every piece
-(_closing_choice).  Elsewhere only lengths are used (_coverable).  The 15° pass does not use it: an
+(optimize.closure_gaps_of), and the intervals still to come must fill them.  Where every piece is made
+and eq. 3's rows fix every angle, the test is exact up to tolerances: each unplaced constraint's intervals
+form a chain through the pieces whose vectors follow from the angles (_chains), the chain must end
+reconstructing the constraint's other member, and some choice of one chain per constraint must close every
+piece (_closing_choice).  Elsewhere only lengths are used (_coverable).  The 15° pass does not use it: an
 approximate answer need not close with the targets' lengths.
 
 Tolerances, in units of h: an exact answer's objective is below search.EXACT (`exact`), so its edges differ
@@ -33,14 +33,18 @@ def closure_possible(problem, node, thr, exact, eq3=None):
     lb, theta, G = eq3 or orientation_angles_of(problem, node, above=thr)
     if theta is None:
         return True
-    gaps, total = closure_gaps_of(problem, node, theta, G)
+    gaps, total, determined = closure_gaps_of(problem, node, theta, G)
     eps = 2.0 * (lb + exact)  # angle error of a piece angle, radians
     tol = CLOSURE_TOL + eps * total
     room = problem["S"] - len(node["betas"])
     later = problem["order"][node["depth"]:]
     counts = [_counts(problem, c, room) for c in later]
     slack = [_slack(problem, c, exact) for c in later]
-    known = not np.isnan(gaps).any() and len(node["pieces"]) == problem["K"]
+    # the chains turn with the angles of the pieces they pass through, so they need every angle: where G
+    # leaves some free (exact_pair(6, 1) at depth 5: three pieces' common turn, 255° off the answer's; exact_pair(3, 0)
+    # at depth 2) eq. 3's θ is one of many and its chains pruned the exact answer.  Gaps that do not turn with a
+    # free angle are still known, and the length test uses them
+    known = determined and not np.isnan(gaps).any() and len(node["pieces"]) == problem["K"]
     if known and problem["A"] == 2 and not problem["allow_flip"]:
         # siblings mostly share their angles: the chains are kept per angles and eps rounded to 1e-4 rad
         cache = problem.setdefault("_chain_cache", {})

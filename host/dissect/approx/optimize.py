@@ -439,7 +439,8 @@ def _node_pair_groups(problem, node):
 def closure_gaps_of(problem, node, theta, G):
     """Per piece: its closure gap as a complex number (the sum of its edge vectors in arrangement 0's
     frame, each interval taken as its constraint's root targets under its form, for piece angles θ),
-    NaN where the rotation rows G leave it undetermined; and the pieces' arc lengths.
+    NaN where the rotation rows G leave it undetermined; the pieces' arc lengths; and whether G fixes
+    every angle.
 
     Undetermined: θ may move along G's null space without changing eq. 3's bound, and a gap that
     moves with it (a piece whose angle no row ties yet) says nothing.  Several discrete optima (wrap
@@ -462,9 +463,10 @@ def closure_gaps_of(problem, node, theta, G):
     theta = np.asarray(theta, float)
     gaps = gaps_at(theta)
     _, sv, vt = np.linalg.svd(G, full_matrices=True)
-    for n in vt[int(np.sum(sv > 1e-9)):]:
+    rank = int(np.sum(sv > 1e-9))
+    for n in vt[rank:]:
         gaps[np.abs(gaps_at(theta + 0.7 * n) - gaps) > 1e-6] = np.nan
-    return gaps, total
+    return gaps, total, rank == len(theta)
 
 
 def interval_targets(problem, i):
