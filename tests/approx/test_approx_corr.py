@@ -85,6 +85,24 @@ def test_three_piece_pair_gets_its_exact_correspondences():
             assert s in starts[sh]  # intervals start at the shapes' corners
 
 
+def test_six_piece_pair_gets_its_eight_pair_partition():
+    # exact_pair(6, 0): piece 5's edge lies whole on both boundaries, 9 segments on each; with the budget
+    # of 20 000 nodes every origin stopped at a copy that splits it in two (nine pairs, 0.3 h dearer)
+    from host.dissect.approx.dissect import CURVE_PARTITION_NODES, aligned_segments
+
+    a, b, _ = exact_pair(6, 0)
+    scaled, _ = equalise_areas([a, b])
+    pts, h, _ = discretise(scaled, aligned_segments([s["outline"] for s in scaled], quarters=True))
+    edges = [edge_vectors(p) / h for p in pts]
+    lo, hi = interval_limits([len(p) for p in pts], 6)
+    parts = best_partitions(edges, lo, hi, 1.0, max_pairs=14, keep=4, node_limit=CURVE_PARTITION_NODES,
+                            pair_cost=0.3, polygon_ends_only=False, distinct=False)
+    best = parts[0]
+    assert len(best) == 8
+    assert {frozenset([ia, ib]) for ia, ib, _, _ in best} >= {frozenset([(0, 20, 9), (1, 9, 9)])}
+    assert all(len(p) >= 8 for p in parts)
+
+
 @pytest.mark.parametrize("K", [2, 3, 4])
 def test_constructed_pairs_are_exact_dissections(K):
     for seed in range(3):
@@ -101,7 +119,7 @@ def test_constructed_pairs_are_exact_dissections(K):
 
 def test_naturalistic_pair_gets_partitions_with_few_constraints():
     # apple ↔ snake: before the most-constrained-first rule no partition was found within the
-    # node budget (a quarter of the pipeline's here); K = 6 should give M within K+2 .. 2K (the paper: 8–9 for 5–6 pieces)
+    # node budget (a sixteenth of the pipeline's here); K = 6 should give M within K+2 .. 2K (the paper: 8–9 for 5–6 pieces)
     from pathlib import Path
 
     from host.dissect.approx.shapes import read_shape

@@ -214,6 +214,13 @@ HINGE_CREDIT = 0.15
 # trapezoid of aligned_segments has 10 of 16
 MOSTLY_WHOLE = 0.6
 SEGMENTS = 96  # boundary segments of the search, all shapes together, unless aligned_segments finds a better count
+# nodes of the §5.1 search for shapes that are not polygons (each of its lmax origins gets an equal share).  At
+# 20 000 (833 an origin) exact_pair(6, 0)'s true partition (eight pairs, ΣQ̄ 0.40 h) was not reached: every origin
+# ended with a nine-pair copy that splits one of its intervals (the four best were those, 0.3 h dearer); at 80 000
+# it comes first (2.8 s instead of 1.2 s).  The best partitions of exact_pair(K, seed), K = 2–6, seeds 0–3 (K = 3
+# also 4), are the same at 20 000, 80 000 and 320 000 otherwise; the naturalistic pairs' first three too, their
+# search 4.8 s instead of 1.2 s
+CURVE_PARTITION_NODES = 80_000
 
 
 def quartered(runs):
@@ -418,8 +425,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             # with all the time (distinct, exact_pair(5, 1)'s M = 7 partition would share it with three of M = 8 that
             # split one of its pairs); the naturalistic pairs' four are the same either way
             pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                    node_limit=20000, pair_cost=0.3, polygon_ends_only=False, distinct=False,
-                                    deadline=deadline)
+                                    node_limit=CURVE_PARTITION_NODES, pair_cost=0.3, polygon_ends_only=False,
+                                    distinct=False, deadline=deadline)
             snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
             order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
             pair_parts = [snapped[i][1] for i in order]
