@@ -400,8 +400,9 @@ def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch
     while stack:  # the 1° tree, eq. 3 pruning only
         n, up = stack.pop()
         if model.is_complete(problem, n):
-            if model.complete_ok(problem, n) and search.leaf_bound(problem, n)[0] < 1e-6 and _objective(problem, n) < EXACT:
-                exact.append(up)
+            if model.complete_ok(problem, n) and search.leaf_bound(problem, n)[0] < 1e-6:
+                if _objective(problem, n) < EXACT:
+                    exact.append(up)
             continue
         stack.extend((ch, up + (ch,)) for ch in search.ordered_children(problem, n, NEAR_EXACT, stats, True))
     assert exact
