@@ -88,13 +88,9 @@ def test_three_piece_pair_gets_its_exact_correspondences():
 def test_six_piece_pair_gets_its_eight_pair_partition():
     # exact_pair(6, 0): piece 5's edge lies whole on both boundaries, 9 segments on each; with the budget
     # of 20 000 nodes every origin stopped at a copy that splits it in two (nine pairs, 0.3 h dearer)
-    from host.dissect.approx.dissect import CURVE_PARTITION_NODES, aligned_segments
+    from host.dissect.approx.dissect import CURVE_PARTITION_NODES
 
-    a, b, _ = exact_pair(6, 0)
-    scaled, _ = equalise_areas([a, b])
-    pts, h, _ = discretise(scaled, aligned_segments([s["outline"] for s in scaled], quarters=True))
-    edges = [edge_vectors(p) / h for p in pts]
-    lo, hi = interval_limits([len(p) for p in pts], 6)
+    edges, lo, hi = _search_inputs(equalise_areas(list(exact_pair(6, 0)[:2]))[0], 6, quarters=True)
     parts = best_partitions(edges, lo, hi, 1.0, max_pairs=14, keep=4, node_limit=CURVE_PARTITION_NODES,
                             pair_cost=0.3, polygon_ends_only=False, distinct=False)
     best = parts[0]
@@ -224,14 +220,15 @@ def test_three_piece_pair_with_piece_corners_between_samples_gets_an_exact_parti
     assert min(snapped) < 0.01, snapped
 
 
-def _polygon_search_inputs(shapes, K):
-    """The polygon search's edge vectors and interval limits, as dissect makes them."""
+def _search_inputs(shapes, K, quarters=False):
+    """The §5.1 search's edge vectors and interval limits, as dissect makes them (it sets `quarters` from three
+    pieces up)."""
     from host.dissect.approx.dissect import aligned_segments, polygon_feature
 
     outlines = [s["outline"] for s in shapes]
-    pts, h, _ = discretise(shapes, aligned_segments(outlines))
+    pts, h, _ = discretise(shapes, aligned_segments(outlines, quarters=quarters))
     edges = [edge_vectors(p) / h for p in pts]
-    lo, hi = interval_limits([len(p) for p in pts], K, feature=polygon_feature(outlines, h))
+    lo, hi = interval_limits([len(p) for p in pts], K, feature=polygon_feature(outlines, h, quarters=quarters))
     return edges, lo, hi
 
 
@@ -242,7 +239,7 @@ def _isosceles_and_4x1():
 
 
 def test_partitions_found_from_several_origins_are_held_once():
-    edges, lo, hi = _polygon_search_inputs(_isosceles_and_4x1(), 3)
+    edges, lo, hi = _search_inputs(_isosceles_and_4x1(), 3)
     kw = dict(max_pairs=8, pair_cost=0.3, keep=32, node_limit=20000)
     held_once = best_partitions(edges, lo, hi, 1.0, **kw)
     assert len(held_once) == 32 and len({partition_key(p) for p in held_once}) == 32
