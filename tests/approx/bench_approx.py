@@ -4,7 +4,8 @@ Cases: the constructed exact 2-piece pair (bar ↔ square, M = 4) with its known
 and the constructed exact pairs K = 3 seed 1 and K = 4 seed 0 through the whole pipeline, each
 searched with and without the pruning tests (the speed-up, to the exact answer or to the time
 limit: then the ratio is a lower bound); constructed exact pairs K = 2-5 through the whole pipeline
-(correspondence search included); two pairs whose second shape is warped (construct.warp_shape: no
+(correspondence search included; K = 3 seed 11 and K = 4 seeds 6 and 12 among them, whose true intervals round
+unequally at 96 segments); two pairs whose second shape is warped (construct.warp_shape: no
 exact answer, the case of real drawings); the two naturalistic pairs of examples/shapes; classic polygon
 dissections written down by hand (polygon_pairs; --polygons runs only those).  Prints a markdown table and
 writes out/bench-approx.json.
@@ -127,6 +128,11 @@ def main():
         sa, sb, _ = exact_pair(4, seed)
         rows.append(run(f"constructed exact pair K=4 seed={seed}, full pipeline", [sa, sb], 4, time_limit=a.k4_time,
                         workers=a.workers))
+    for K, seed in ([] if a.quick else [(3, 11), (4, 6), (4, 12)]):
+        # their true intervals round to unequal segment counts at 96 segments (dissect.ALT_SEGMENTS)
+        sa, sb, _ = exact_pair(K, seed)
+        rows.append(run(f"constructed exact pair K={K} seed={seed}, full pipeline (another segment total)", [sa, sb], K,
+                        time_limit=a.pipeline_time, workers=a.workers))
     if not a.quick:
         for seed in (0, 1, 3):
             sa, sb, _ = exact_pair(5, seed)

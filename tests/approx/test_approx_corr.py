@@ -85,6 +85,23 @@ def test_three_piece_pair_gets_its_exact_correspondences():
             assert s in starts[sh]  # intervals start at the shapes' corners
 
 
+def test_a_pair_whose_true_intervals_round_unequally_gets_them_at_another_segment_total():
+    # exact_pair(4, 6): two of its boundary vertices turn 2.9° and -18.8°, too flat for corners, so no sample sits
+    # there; at 96 segments two true pairs cover 8 samples on one side and 9 on the other, and the best partition
+    # is seven pairs 1.5 h from exact (none in 120 s); at 92 the true six pairs are exact after snapping
+    from host.dissect.approx.dissect import ALT_SEGMENTS, SEGMENTS, snapped_partitions
+    from host.dissect.approx.search import EXACT
+
+    shapes = list(exact_pair(4, 6)[:2])
+    at_96 = snapped_partitions(equalise_areas(shapes)[0], SEGMENTS, 4, None, None, 2, False, 4, math.inf, 1.0)
+    assert at_96[0][1] > 1.0
+    doc = dissect(shapes, 4, seed=0, workers=1, time_limit=60)
+    st = doc["stats"]
+    assert min(st["iou"]) > 0.99 and st["max_angle_error_deg"] < 0.1
+    assert sum(st["segments"]) in ALT_SEGMENTS
+    assert st["objective"] < EXACT
+
+
 def test_six_piece_pair_gets_its_eight_pair_partition():
     # exact_pair(6, 0): piece 5's edge lies whole on both boundaries, 9 segments on each; with the budget
     # of 20 000 nodes every origin stopped at a copy that splits it in two (nine pairs, 0.3 h dearer)

@@ -18,8 +18,9 @@ def register(subparsers):
     p.add_argument("--kerf", type=float, default=0.2, metavar="MM",
                    help="kerf width; no piece may have a sliver thinner than 3 kerf widths (default 0.2)")
     p.add_argument("--segments", type=int, default=None,
-                   help="boundary segments (all shapes together) in the search; default 96, or up to 128 to make "
-                        "straight-edged polygons' edges whole numbers of segments")
+                   help="boundary segments (all shapes together) in the search; default 96 (curved outlines also try "
+                        "88-104 when 96 gives no exact partition), or up to 128 to make straight-edged polygons' "
+                        "edges whole numbers of segments")
     p.add_argument("--refine-factor", type=int, default=2, help="final resolution as a multiple of the search's")
     p.add_argument("--interval-min", type=int, default=None, metavar="SEG", help="minimum interval length (segments)")
     p.add_argument("--interval-max", type=int, default=None, metavar="SEG", help="maximum interval length (segments)")

@@ -221,6 +221,19 @@ SEGMENTS = 96  # boundary segments of the search, all shapes together, unless al
 # also 4), are the same at 20 000, 80 000 and 320 000 otherwise; the naturalistic pairs' first three too, their
 # search 4.8 s instead of 1.2 s
 CURVE_PARTITION_NODES = 80_000
+# Segment totals the §5.1 search for outlines that are not polygons also tries, in turn, when the best partition at
+# SEGMENTS is not exact (snapped ΣQ̄ above EXACT_PARTITION), until one is (beyond the paper).  Why: a piece's edge of
+# 8.2 segments can cover 8 samples on one shape and 9 on the other, where a corner too flat to find (a 2.9° turn
+# between two edges) put no sample at its end, and pairs need equal counts: exact_pair(4, 6)'s true six pairs were no
+# partition at 96 (the best: seven pairs at ΣQ̄ 1.54 h after snapping, none in 120 s), at 92 they come first (0.001 h,
+# exact in 3.6 s).  Of 28 constructed pairs (K = 3–6) checked at 96, four had no exact best partition (K = 3 seed 11,
+# K = 4 seeds 6 and 12, K = 5 seed 5); each has one at one of these totals
+ALT_SEGMENTS = (92, 100, 104, 88)
+EXACT_PARTITION = 0.05  # snapped ΣQ̄ (units of h) under which a partition counts as exact
+# what another total's best partition must gain (snapped ΣQ̄ + 0.3 a pair, units of h) to be searched: the same
+# correspondences at another resolution differ by a few hundredths (exact_pair(3, 0) with its second shape warped 4 %:
+# 1.772–1.790 h at the five totals), and searching each copy took 32.2 s instead of 9.1 s for 0.02 IoU
+ALT_GAIN = 0.1
 
 
 def quartered(runs):
@@ -377,6 +390,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     outlines = [s["outline"] for s in scaled]
     # a half edge's cut needs two pieces, a quarter's three (correspond.polygon_ends)
     halvings = 2 if K >= 3 else 1
+    alternatives = () if segments or polygon_edge_lengths(outlines) is not None else ALT_SEGMENTS
     segments = segments or aligned_segments(outlines, quarters=halvings == 2)
     pts_lo, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts_lo]
@@ -398,6 +412,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                            key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
 
     pair_parts = None  # two shapes: partitions as pairs, made groups once their samples are known
+    hs, seg_counts = [], []  # per partition when the partitions come from several discretisations
     polygon_search = False
     if correspondences is not None:
         if len(shapes) > 2:
@@ -421,27 +436,33 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
         else:
-            # not distinct: a constructed pair's best partition is found from every origin and then searched alone,
-            # with all the time (distinct, exact_pair(5, 1)'s M = 7 partition would share it with three of M = 8 that
-            # split one of its pairs); the naturalistic pairs' four are the same either way
-            pairs = best_partitions(edges_lo, lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, keep=partitions,
-                                    node_limit=CURVE_PARTITION_NODES, pair_cost=0.3, polygon_ends_only=False,
-                                    distinct=False, deadline=deadline)
-            snapped = [snap_ends(outlines, grid, p, h) for p in pairs]
-            order = sorted(range(len(pairs)), key=lambda i: (sum(q[2] for q in snapped[i][1]) + 0.3 * len(pairs[i]), i))
-            pair_parts = [snapped[i][1] for i in order]
-            positions = [snapped[i][0] for i in order]
+            ranked = snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, partitions, deadline, h)
+            if ranked and ranked[0][1] < EXACT_PARTITION:
+                alternatives = ()
+            # side by side on the workers: where no total has an exact partition each search runs to its node budget
+            # (exact_pair(3, 2) warped 4 %: 0.4–5.7 s each); taken in ALT_SEGMENTS' order, up to the first exact one
+            alts = _side_by_side(snapped_partitions, [(scaled, alt, K, lmin, lmax, halvings, allow_flip, partitions,
+                                                       deadline, h) for alt in alternatives], workers)
+            for more in alts:
+                if more and (not ranked or more[0][0] < ranked[0][0] - ALT_GAIN):
+                    ranked = sorted(more + ranked, key=lambda r: r[0])[:partitions]
+                if ranked and ranked[0][1] < EXACT_PARTITION:
+                    break
+            alts.close()  # the searches still running are stopped
+            pair_parts, positions, hs, seg_counts = (list(x) for x in zip(*[r[2:] for r in ranked])) if ranked else ([], [], [], [])
     else:
         parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions,
                                       allow_flip=allow_flip)
         positions = [grid] * len(parts)
     points = [[points_at(o, u) for o, u in zip(outlines, pos)] for pos in positions]
+    if len(hs) != len(points):  # one discretisation for every partition
+        hs, seg_counts = [h] * len(points), [counts] * len(points)
 
-    def groups(pp, pts):
-        return groups_from_pairs(pp, [edge_vectors(p) / h for p in pts] if allow_flip else None)
+    def groups(pp, pts, h_pp):
+        return groups_from_pairs(pp, [edge_vectors(p) / h_pp for p in pts] if allow_flip else None)
 
     if pair_parts is not None:
-        parts = [groups(pp, pts) for pp, pts in zip(pair_parts, points)]
+        parts = [groups(pp, pts, h_pp) for pp, pts, h_pp in zip(pair_parts, points, hs)]
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
@@ -450,14 +471,14 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     found, all_stats = [], []
 
     def problem_of(pi):
-        return model.make_problem([edge_vectors(p) / h for p in points[pi]], parts[pi], K, allow_flip=allow_flip,
+        return model.make_problem([edge_vectors(p) / hs[pi] for p in points[pi]], parts[pi], K, allow_flip=allow_flip,
                                   max_chain=POLYGON_MAX_CHAIN if polygon_search and K == 2 else model.MAX_CHAIN)
 
     def search(pi, until, passes=("near", "paper"), keep_stats=True):
         """tree_search on partition pi until `until`; True when it found an exact dissection."""
         now = time.monotonic()
         problem = problem_of(pi)
-        sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi]), workers=workers,
+        sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi], h=hs[pi]), workers=workers,
                                seed=seed, passes=passes)
         st["M"], st["_seconds"] = problem["M"], time.monotonic() - now
         return searched(pi, problem, sols, st, passes, keep_stats)
@@ -528,7 +549,9 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             pair_parts.extend(more)
             positions.extend([grid] * len(more))
             points.extend([points[0]] * len(more))  # every polygon partition has its ends on the grid
-            parts.extend(groups(pp, points[0]) for pp in more)
+            parts.extend(groups(pp, points[0], h) for pp in more)
+            hs.extend([h] * len(more))
+            seg_counts.extend([counts] * len(more))
             exact, unfinished = screen(range(first, len(parts)), POLYGON_LOOK_SECONDS)
             later += unfinished
         if not exact and later:
@@ -555,7 +578,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     for obj_lo, err_lo, pi, problem, sol in found:
         # the high resolution splits each search segment into r (Fig. 13's low/high resolution)
         pts_hi = [points_at(o, subdivide_positions(u, perimeter(o), r)) for o, u in zip(outlines, positions[pi])]
-        edges_hi = [edge_vectors(p) / h * r for p in pts_hi]  # normalised to the high-resolution segment length
+        edges_hi = [edge_vectors(p) / hs[pi] * r for p in pts_hi]  # normalised to the high-resolution segment length
         w_hi = edge_weights(weights, scaled, pts_hi) if weights else None
         node = sol["node"]
         T_lo = build_terms(problem, node, partial=False)
@@ -567,7 +590,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             obj, _, x = solve_geometry(T_hi, x, mode="lsq", max_eval=300, tol=1e-8)
             from host.dissect.approx.optimize import angles_of
             err = float(np.max(np.abs(angles_of(T_hi, x))))
-        pieces, arr = place(problem, node, T_hi, x, pts_hi, h / r)
+        pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
         simple, rep = arrangement_report(pieces, arr, outlines)
         ok = simple and all(q["overlap_fraction"] <= 0.02 for q in rep) and min_width_ok(pieces, min_width)
         cand = (err, obj, problem, node, pieces, arr, rep, pi)
@@ -588,12 +611,36 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                   "max_angle_error_deg": math.degrees(err), "objective": obj, "iou": [q["iou"] for q in rep],
                   "overlap_fraction": [q["overlap_fraction"] for q in rep], "scaled_to_equal_area": was_scaled,
                   "connection_constraints": problem["M"], "boundary_intervals": len(node["betas"]),
-                  "segments": counts, "refine_factor": r, "correspondence_set": pi,
+                  "segments": seg_counts[pi], "refine_factor": r, "correspondence_set": pi,
                   "min_width_ok": min_width_ok(pieces, min_width), "min_width_mm": min_width,
                   "flipped_pieces": [k for k, f in enumerate(node["flips"]) if any(f)],
                   "search": all_stats},
     }
     return doc
+
+
+def snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, keep, deadline, h_unit):
+    """The §5.1 partitions at `segments` for outlines that are not polygons, interval ends moved off the sample grid
+    (snap_ends) and ranked again: [(cost, snapped ΣQ̄, pairs, arc positions, h, samples per shape)], best first;
+    cost = ΣQ̄ + 0.3 per pair, ΣQ̄ in units of h_unit (h differs between segment totals).
+
+    Not distinct: a constructed pair's best partition is found from every origin and then searched alone, with all
+    the time (distinct, exact_pair(5, 1)'s M = 7 partition would share it with three of M = 8 that split one of its
+    pairs); the naturalistic pairs' four are the same either way."""
+    outlines = [s["outline"] for s in scaled]
+    pts, h, _ = discretise(scaled, segments)
+    counts = [len(p) for p in pts]
+    lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h, quarters=halvings == 2))
+    pairs = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
+                            keep=keep, node_limit=CURVE_PARTITION_NODES, pair_cost=0.3, polygon_ends_only=False,
+                            distinct=False, deadline=deadline)
+    grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
+    out = []
+    for pp in pairs:
+        pos, snapped = snap_ends(outlines, grid, pp, h)
+        q = sum(x[2] for x in snapped) * h / h_unit
+        out.append((q + 0.3 * len(pp), q, snapped, pos, h, counts))
+    return sorted(out, key=lambda r: r[0])
 
 
 def interleaved(*rankings, skip=(), key=partition_key):
@@ -619,10 +666,22 @@ def _rankings(jobs, workers):
     processes: the two polygon rankings are independent, and with short intervals they take most of a minute
     (isosceles (0,0), (3,0), (1.5,2) ↔ 3 × 1, minimum interval 2 segments: 49.4 s side by side to their 200 000
     nodes; one after the other the near-exact share ended them after 31.6 and 32.9 s)."""
+    return list(_side_by_side(_ranking, [(job,) for job in jobs], workers))
+
+
+def _side_by_side(fn, jobs, workers):
+    """fn(*job) for each job in turn, computed on up to `workers` forked processes side by side (a generator:
+    closing it early stops the jobs still running)."""
     if workers < 2 or len(jobs) < 2:
-        return [_ranking(job) for job in jobs]
+        yield from (fn(*job) for job in jobs)
+        return
     with mp.get_context("fork").Pool(min(workers, len(jobs))) as pool:
-        return pool.map(_ranking, jobs)
+        yield from pool.imap(_star, [(fn, job) for job in jobs])
+
+
+def _star(fn_job):
+    fn, job = fn_job
+    return fn(*job)
 
 
 _SCREENING = None  # (problem_of, ctx, points, near_end, seed, look) of the screen under way: _screen_one's data
