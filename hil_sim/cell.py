@@ -329,12 +329,16 @@ class SimCell:
             for item in sorted(due, key=lambda p: (p[0], p[1], p[2]["index"])):
                 pending.remove(item)
                 at, undo, fault = item
+                took = now
                 try:
-                    self._apply(fault, undo=bool(undo))
+                    took = self._apply(fault, undo=bool(undo))
                 except MachineFault as e:
                     self.events.append((now, f"{fault['kind']} failed: {e}"))
                 if not undo and "duration" in fault:
-                    pending.append((now + fault["duration"], 1, fault))
+                    # from when it took effect: at full speed the firmware's clock can run seconds past `now`
+                    # before the fault lands (a door opened at 6.45 s for a fault due at 4.0 s was closed again
+                    # 2 ms later, before the host's 10 Hz cell I/O poll could see it)
+                    pending.append((took + fault["duration"], 1, fault))
             self._stop.wait(0.002)
 
 

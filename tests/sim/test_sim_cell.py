@@ -40,6 +40,9 @@ def test_sim_door_opened_mid_cut_laser_off_within_a_step_tick_host_holds_and_res
     assert CUT_START_S < t_door < CUT_END_S
     kinds = [k for _, k, _ in result.cell_events]
     assert "hold" in kinds and "resume" in kinds            # host: feed hold, cycle start after the door closed
+    seen = {k: t for t, k, _ in result.cell_events}
+    # the door stays open for its second from when it opened (the undo once came 2 ms after a late door-open)
+    assert seen["clear"] - seen["hold"] > 0.5
     r = rows(trace)
     assert power_at(r, t_door - 0.01) > 0                  # it was cutting
     assert power_at(r, t_door + STEP_TICK_S) == 0          # and the laser is off within one step tick
