@@ -9,7 +9,7 @@ turn_deg = 0.15                # largest turn
 [[fault]]
 at = 2.5                       # simulated seconds (trace time) when it happens
 kind = "door-open"             # see KINDS
-duration = 1.0                 # optional: undone this many simulated seconds later
+duration = 1.0                 # optional: undone this many simulated seconds after it took effect
 ```
 
 Kinds and their own keys: `serial-noise` (drop_rate, corrupt_rate, direction = both|to_fw|to_host),
