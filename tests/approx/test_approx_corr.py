@@ -93,8 +93,9 @@ def test_a_pair_whose_true_intervals_round_unequally_gets_them_at_another_segmen
     from host.dissect.approx.search import EXACT
 
     shapes = list(exact_pair(4, 6)[:2])
-    at_96 = snapped_partitions(equalise_areas(shapes)[0], SEGMENTS, 4, None, None, 2, False, 4, math.inf, 1.0)
-    assert at_96[0][1] > 1.0
+    scaled = equalise_areas(shapes)[0]
+    at_96 = snapped_partitions(scaled, SEGMENTS, 4, None, None, 2, False, 4, math.inf, discretise(scaled, SEGMENTS)[1])
+    assert at_96[0][1] > 1.0  # snapped ΣQ̄, units of h
     doc = dissect(shapes, 4, seed=0, workers=1, time_limit=60)
     st = doc["stats"]
     assert min(st["iou"]) > 0.99 and st["max_angle_error_deg"] < 0.1

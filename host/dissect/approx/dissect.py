@@ -449,7 +449,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                 if ranked and ranked[0][1] < EXACT_PARTITION:
                     break
             alts.close()  # the searches still running are stopped
-            pair_parts, positions, hs, seg_counts = (list(x) for x in zip(*[r[2:] for r in ranked])) if ranked else ([], [], [], [])
+            pair_parts, positions, hs, seg_counts = ([r[i] for r in ranked] for i in range(2, 6))
     else:
         parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions,
                                       allow_flip=allow_flip)
