@@ -413,3 +413,36 @@ def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch
                 free += 1
             assert closure.closure_possible(problem, n, NEAR_EXACT, EXACT), f"pruned the exact answer at depth {n['depth']}"
     assert free  # the case: every piece made, an angle still free
+
+
+def test_pinched_and_unjoinable_nodes_are_not_generated_and_have_no_valid_leaf(monkeypatch):
+    # exact_pair(4, 0)'s tree with the two checks off: some children pinch an arrangement or can no longer
+    # join their pieces; no complete, valid solution lies below any of them (each pinch stays, each group
+    # needs an adjacency), and with the checks on none is generated
+    from host.dissect.approx.construct import exact_pair
+
+    sa, sb, _ = exact_pair(4, 0)
+    pts, h, _ = discretise([sa, sb], 96)
+    edges = [edge_vectors(p) / h for p in pts]
+    pairs = best_partitions(edges, 3, 30, 1.0, max_pairs=10, keep=1, node_limit=20000, pair_cost=0.3)[0]
+    big = model.make_problem(edges, groups_from_pairs(pairs), 4)
+    checked = [n for n in _sample_nodes(big, 300) if n["depth"] < big["M"]]
+    assert all(model.pinch_free(big, n) and model.connectable(big, n) for n in checked)
+    pinch_free, connectable = model.pinch_free, model.connectable
+    monkeypatch.setattr(model, "pinch_free", lambda p, n, complete=False: not complete or pinch_free(p, n, True))
+    monkeypatch.setattr(model, "connectable", lambda p, n: True)
+    bad = [n for n in _sample_nodes(big, 3000, seed=1)
+           if n["depth"] < big["M"] and not (pinch_free(big, n) and connectable(big, n))]
+    assert len(bad) >= 20
+    leaves = 0
+    for n in sorted(bad, key=lambda n: -n["depth"])[:30]:
+        stack, seen = [n], 0
+        while stack and seen < 1000:
+            m = stack.pop()
+            seen += 1
+            if model.is_complete(big, m):
+                assert not model.complete_ok(big, m)
+                leaves += 1
+                continue
+            stack.extend(model.children(big, m))
+    assert leaves >= 10

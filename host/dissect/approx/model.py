@@ -35,7 +35,7 @@ import itertools
 
 import numpy as np
 
-from host.dissect.approx.topology import flat_darts, genus_zero_darts, gluing_labels
+from host.dissect.approx.topology import flat_darts, genus_zero_darts, gluing_labels, pinched_darts
 
 
 def identity_form(n_theta):
@@ -196,15 +196,73 @@ def topology_ok(problem, node, complete=False):
                for a in range(problem["A"]))
 
 
+def pinch_free(problem, node, complete=False):
+    """No arrangement has a piece or the input shape touching itself at a vertex (topology.pinched_darts).
+
+    Beyond the paper's half-edge check, which allows it: on apple ↔ snake's M = 7 partition 26 455 of the
+    26 884 complete solutions screened in 40 s were pinched, and every exact answer of the constructed
+    pairs is pinch-free, as a dissection of simple polygons must be."""
+    for a in range(problem["A"]):
+        nxt, face_of, glue, _, _ = flat_darts(*_flat_node(problem, node, a), 1 if complete else 2,
+                                              len(problem["intervals"]))
+        if pinched_darts(nxt, face_of, glue, len(node["pieces"]) + 1, 1 if complete else 2):
+            return False
+    return True
+
+
+def connectable(problem, node):
+    """Whether every arrangement's pieces can still end up joined along intervals (with two shapes; more are
+    not judged).  An arrangement whose pieces fall into groups that meet only at points pinches the outer face
+    (pinch_free), and each adjacency still to come joins at most two groups: the constraints after this node
+    give arrangement α at most ⌈(n-1)/2⌉ adjacencies each (⌊(n-1)/2⌋ on their root's shape) for chains of n ≤
+    max_chain intervals, odd for a pair across the shapes and even for one on a shape, and all of them
+    together no more than the intervals left minus one per constraint."""
+    if problem["A"] != 2:
+        return True
+    K, ivs, cons = problem["K"], problem["intervals"], problem["constraints"]
+    rest = problem["order"][node["depth"]:]
+    cap = problem["max_chain"]
+    room = [0, 0]
+    for c in rest:
+        members = cons[c]["members"]
+        a = ivs[members[0]]["shape"]
+        same = ivs[members[1]]["shape"] == a
+        adj = max(0, (cap if (cap % 2 == 0) == same else cap - 1) - 1)
+        room[1 - a] += (adj + 1) // 2
+        room[a] += adj // 2
+    need = [_piece_groups(node, alpha, K) - 1 for alpha in range(2)]
+    return need[0] <= room[0] and need[1] <= room[1] and sum(need) <= problem["S"] - len(node["betas"]) - len(rest)
+
+
+def _piece_groups(node, alpha, K):
+    """How many groups the K pieces (those still to come alone) form in arrangement alpha, joined by adjacencies."""
+    parent = list(range(K))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+    groups = K
+    for (_, k), conn in zip(node["betas"], node["conn"]):
+        c = conn[alpha]
+        if c is not None and c[0] == "a":
+            x, y = find(k), find(node["betas"][c[1]][1])
+            if x != y:
+                parent[x] = y
+                groups -= 1
+    return groups
+
+
 def is_complete(problem, node):
     return node["depth"] == problem["M"]
 
 
 def complete_ok(problem, node):
-    """A leaf is a dissection when all K pieces exist, each with ≥ 2 intervals, and every arrangement is a sphere."""
+    """A leaf is a dissection when all K pieces exist, each with ≥ 2 intervals, and every arrangement is a sphere
+    in which no piece and no input shape touches itself (pinch_free)."""
     if len(node["pieces"]) != problem["K"] or any(len(p) < 2 for p in node["pieces"]):
         return False
-    return topology_ok(problem, node, complete=True)
+    return topology_ok(problem, node, complete=True) and pinch_free(problem, node, complete=True)
 
 
 def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):
@@ -297,7 +355,8 @@ class _Gluing:
 
 def children(problem, node):
     """All children of node: every topologically valid way to insert the dissection boundary
-    intervals of the next connection constraint (§5.2, Fig. 14a).
+    intervals of the next connection constraint (§5.2, Fig. 14a); valid also means no pinch
+    (pinch_free) and pieces that can still be joined in every arrangement (connectable).
 
     The first interval reconstructs the group's root (external in its arrangement); then the
     open slots (interval, arrangement) are filled one at a time, oldest first: external to a
@@ -324,7 +383,8 @@ def children(problem, node):
         if not slots:
             if not todo:
                 cur["depth"] = node["depth"] + 1
-                out.append(cur)
+                if connectable(problem, cur) and pinch_free(problem, cur):
+                    out.append(cur)
             return
         if len(todo) - len(slots) != (A - 2) * (cap - n_beta):
             return  # with A ≥ 3 the group's interval count is fixed: these slots cannot all be closed

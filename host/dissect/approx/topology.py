@@ -7,10 +7,11 @@ still be inserted; the input shape is one more face (the outer face) whose darts
 its boundary intervals in clockwise order.  Adjacent intervals are glued to each other,
 an external interval is glued to the input interval it reconstructs.
 
-A complete, valid arrangement is a sphere (V - E + F = 2, nothing open).  For a partial
-one we use that gluing never lowers the genus and that opening a gap never raises it,
-so every connected component must have genus 0; a connection that makes the genus
-positive (Fig. 15) can never be repaired and is rejected.
+A complete, valid arrangement is a sphere (V - E + F = 2, nothing open) in which no face passes a
+vertex twice (pinched_darts).  For a partial one we use that gluing never lowers the genus and
+that opening a gap never raises it, so every connected component must have genus 0; a connection
+that makes the genus positive (Fig. 15) can never be repaired and is rejected, and so is one
+that pinches a face.
 
 The check runs for every candidate insertion of the tree search (≈ 3 000 per second per
 worker on dog ↔ bone), so it is compiled (numba) and works on flat dart arrays.
@@ -166,6 +167,43 @@ def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
             if chi_b[f] != 2:
                 return False
     return not complete or roots == 1
+
+
+@njit(cache=True)
+def pinched_darts(nxt, face_of, glue, n_faces, step):
+    """True when a face's boundary passes one vertex at two of its corners: the piece (or the input shape,
+    the last face) would touch itself there, which no simple polygon does.  A sphere allows it (two pieces
+    meeting at a point, the outer face passing that point twice, is one).
+
+    Partial arrangements (step 2, a gap dart after each piece interval): gluing more darts only merges
+    vertices, and every corner stays a corner, so a pinch never goes away; the one exception is a gap
+    dart's tail and the next dart's, the same corner when nothing is inserted there.  The darts are laid
+    out as flat_darts lays them (each face's darts consecutive, a piece's gaps at odd offsets from its first)."""
+    n = len(nxt)
+    vpar = np.arange(n)
+    for d in range(n):
+        e = glue[d]
+        if e > d:
+            _union(vpar, d, nxt[e])
+            _union(vpar, nxt[d], e)
+    start = np.full(n_faces, -1)
+    for d in range(n):
+        if start[face_of[d]] < 0:
+            start[face_of[d]] = d
+    owner = np.full(n, -1)  # vertex -> the dart whose tail last claimed it
+    visit = np.full(n, -1)  # vertex -> face that claimed it
+    for d in range(n):
+        f = face_of[d]
+        r = _find(vpar, d)
+        if visit[r] == f:
+            o = owner[r]
+            gap_o = step == 2 and f < n_faces - 1 and (o - start[f]) % 2 == 1
+            gap_d = step == 2 and f < n_faces - 1 and (d - start[f]) % 2 == 1
+            if not ((gap_o and nxt[o] == d) or (gap_d and nxt[d] == o)):
+                return True
+        visit[r] = f
+        owner[r] = d
+    return False
 
 
 def genus_zero(faces, glue, complete):
