@@ -36,6 +36,18 @@ def _union(parent, a, b):
 
 
 @njit(cache=True)
+def _vertices(nxt, glue):
+    """Union-find parents of the dart tails: gluing d~e identifies tail(d)=head(e)=tail(next e) and vice versa."""
+    vpar = np.arange(len(nxt))
+    for d in range(len(nxt)):
+        e = glue[d]
+        if e > d:
+            _union(vpar, d, nxt[e])
+            _union(vpar, nxt[d], e)
+    return vpar
+
+
+@njit(cache=True)
 def _face_components(face_of, glue, n_faces):
     """The connected component (a root face) of every face, faces joined by glued darts."""
     fpar = np.arange(n_faces)
@@ -132,13 +144,7 @@ def genus_zero_darts(nxt, face_of, glue, n_faces, complete):
         for d in range(n):
             if glue[d] < 0:
                 return False
-    # vertices: the tail slot of every dart; gluing d~e identifies tail(d)=head(e)=tail(next e) and vice versa
-    vpar = np.arange(n)
-    for d in range(n):
-        e = glue[d]
-        if e > d:
-            _union(vpar, d, nxt[e])
-            _union(vpar, nxt[d], e)
+    vpar = _vertices(nxt, glue)
     comp = _face_components(face_of, glue, n_faces)
     chi_b = np.zeros(n_faces, np.int64)  # per component: V - E + F + boundary cycles, 2 at genus 0 (χ = 2 - 2g - b)
     for f in range(n_faces):
@@ -180,12 +186,7 @@ def pinched_darts(nxt, face_of, glue, n_faces, step):
     dart's tail and the next dart's, the same corner when nothing is inserted there.  The darts are laid
     out as flat_darts lays them (each face's darts consecutive, a piece's gaps at odd offsets from its first)."""
     n = len(nxt)
-    vpar = np.arange(n)
-    for d in range(n):
-        e = glue[d]
-        if e > d:
-            _union(vpar, d, nxt[e])
-            _union(vpar, nxt[d], e)
+    vpar = _vertices(nxt, glue)
     start = np.full(n_faces, -1)
     for d in range(n):
         if start[face_of[d]] < 0:
