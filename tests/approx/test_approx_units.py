@@ -8,7 +8,7 @@ from shapely.geometry import Polygon
 
 from host.dissect.approx.correspond import candidate_pairs, edge_vectors, incompatibility_tables
 from host.dissect.approx.shapes import equalise_areas, resample
-from host.dissect.approx.topology import boundary_labels, genus_zero, genus_zero_darts, pinched_darts
+from host.dissect.approx.topology import boundary_labels, dart_arrays, genus_zero, genus_zero_darts, pinched_darts
 
 
 def test_two_triangles_glued_form_a_sphere():
@@ -258,38 +258,26 @@ def test_arrangement_report_survives_a_piece_that_geos_cannot_buffer():
     assert 0.0 < rep[0]["iou"] < 0.5 and rep[0]["overlap_fraction"] > 0.0
 
 
-def _dart_arrays(faces, glue):
-    nxt = np.empty(sum(map(len, faces)), np.int64)
-    face_of = np.empty_like(nxt)
-    for fi, f in enumerate(faces):
-        for i, d in enumerate(f):
-            nxt[d], face_of[d] = f[(i + 1) % len(f)], fi
-    g = np.full(len(nxt), -1, np.int64)
-    for d, e in glue.items():
-        g[d], g[e] = e, d
-    return nxt, face_of, g, len(faces)
-
-
 def test_two_pieces_meeting_at_a_point_are_a_sphere_but_pinched():
     # pieces A (darts 0, 1) and B (2, 3), each glued along its whole boundary to two consecutive darts of
     # the outer face (4-7): the outer face passes the point where A and B meet twice
     faces = [[0, 1], [2, 3], [4, 5, 6, 7]]
     glue = {0: 5, 1: 4, 2: 7, 3: 6}
-    assert genus_zero(faces, {**glue, **{v: k for k, v in glue.items()}}, complete=True)
-    assert pinched_darts(*_dart_arrays(faces, glue), 1)
+    assert genus_zero(faces, glue, complete=True)
+    assert pinched_darts(*dart_arrays(faces, glue), 1)
     # glued to each other along one edge instead, they are two triangles: no pinch
     faces = [[0, 1, 2], [3, 4, 5], [6, 7, 8, 9]]
     glue = {2: 3, 0: 9, 1: 8, 4: 7, 5: 6}
-    assert not pinched_darts(*_dart_arrays(faces, glue), 1)
+    assert not pinched_darts(*dart_arrays(faces, glue), 1)
 
 
 def test_pinches_of_a_partial_arrangement_are_found_before_it_is_complete():
     # partial pieces (step 2: interval, gap, interval, gap).  One piece whose two intervals are glued to the
     # outer face's two darts closes up into a lens when its gaps stay empty: no pinch
-    assert not pinched_darts(*_dart_arrays([[0, 1, 2, 3], [4, 5]], {0: 5, 2: 4}), 2)
+    assert not pinched_darts(*dart_arrays([[0, 1, 2, 3], [4, 5]], {0: 5, 2: 4}), 2)
     # two such pieces on a four-dart outer face meet at a point only while their gaps stay empty: not yet
-    assert not pinched_darts(*_dart_arrays([[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11]],
+    assert not pinched_darts(*dart_arrays([[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11]],
                                            {0: 9, 2: 8, 4: 11, 6: 10}), 2)
     # a piece of three intervals whose first and last close it on a two-dart outer face: the middle one (still
     # open) leaves and comes back to the same point, whatever goes into the gaps
-    assert pinched_darts(*_dart_arrays([[0, 1, 2, 3, 4, 5], [6, 7]], {0: 7, 4: 6}), 2)
+    assert pinched_darts(*dart_arrays([[0, 1, 2, 3, 4, 5], [6, 7]], {0: 7, 4: 6}), 2)

@@ -191,23 +191,14 @@ def _arrangement_darts(problem, node, alpha, complete):
     return nxt, face_of, glue, len(node["pieces"]) + 1
 
 
-def topology_ok(problem, node, complete=False):
-    return all(genus_zero_darts(*_arrangement_darts(problem, node, a, complete), complete)
-               for a in range(problem["A"]))
-
-
 def pinch_free(problem, node, complete=False):
     """No arrangement has a piece or the input shape touching itself at a vertex (topology.pinched_darts).
 
     Beyond the paper's half-edge check, which allows it: on apple ↔ snake's M = 7 partition 26 455 of the
     26 884 complete solutions screened in 40 s were pinched, and every exact answer of the constructed
     pairs is pinch-free, as a dissection of simple polygons must be."""
-    for a in range(problem["A"]):
-        nxt, face_of, glue, _, _ = flat_darts(*_flat_node(problem, node, a), 1 if complete else 2,
-                                              len(problem["intervals"]))
-        if pinched_darts(nxt, face_of, glue, len(node["pieces"]) + 1, 1 if complete else 2):
-            return False
-    return True
+    return not any(pinched_darts(*_arrangement_darts(problem, node, a, complete), 1 if complete else 2)
+                   for a in range(problem["A"]))
 
 
 def connectable(problem, node):
@@ -262,7 +253,11 @@ def complete_ok(problem, node):
     in which no piece and no input shape touches itself (pinch_free)."""
     if len(node["pieces"]) != problem["K"] or any(len(p) < 2 for p in node["pieces"]):
         return False
-    return topology_ok(problem, node, complete=True) and pinch_free(problem, node, complete=True)
+    for a in range(problem["A"]):
+        darts = _arrangement_darts(problem, node, a, True)  # built once for both checks
+        if not genus_zero_darts(*darts, True) or pinched_darts(*darts, 1):
+            return False
+    return True
 
 
 def _insert(problem, node, k, gap, flip_new, c, conn, form_known, known_arr):

@@ -212,6 +212,12 @@ def genus_zero(faces, glue, complete):
     glue: dict dart -> dart (symmetric).  complete: every dart must be glued and the result a sphere.
 
     Returns True when every connected component has genus 0 (and, if complete, the whole is one sphere)."""
+    return bool(genus_zero_darts(*dart_arrays(faces, glue), complete))
+
+
+def dart_arrays(faces, glue):
+    """(nxt, face_of, glue, number of faces) of faces given as lists of dart ids and glue as a dict
+    dart -> dart (both directions are set from either)."""
     n = sum(len(f) for f in faces)
     nxt = np.empty(n, np.int64)
     face_of = np.empty(n, np.int64)
@@ -221,8 +227,8 @@ def genus_zero(faces, glue, complete):
             face_of[d] = fi
     g = np.full(n, -1, np.int64)
     for d, e in glue.items():
-        g[d] = e
-    return bool(genus_zero_darts(nxt, face_of, g, len(faces), complete))
+        g[d], g[e] = e, d
+    return nxt, face_of, g, len(faces)
 
 
 @njit(cache=True)
