@@ -415,6 +415,107 @@ def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch
     assert free  # the case: every piece made, an angle still free
 
 
+def _true_connections(problem, points, h, layout):
+    """exact_pair_layout's answer as connections: (piece, edge) → per arrangement ("e", input interval) or
+    ("a", (piece, edge)), each boundary edge matched to the interval of its shape that runs between its ends
+    (within 1 % of a segment: the §5.1 search snaps interval ends)."""
+    out = {}
+    for alpha, (glue, corners) in enumerate(zip(layout["glue"], layout["vertices"])):
+        partner = {x: y for pair in glue for x, y in (pair, pair[::-1])}
+        pts = np.asarray(points[alpha], float)
+        for k, v in enumerate(corners):
+            for e in range(3):
+                if (k, e) in partner:
+                    out.setdefault((k, e), [None, None])[alpha] = ("a", partner[(k, e)])
+                    continue
+                ends = [(i, np.linalg.norm(pts[iv["start"]] - v[e]) + np.linalg.norm(pts[(iv["start"] + iv["len"]) % len(pts)]
+                                                                                      - v[(e + 1) % 3]))
+                        for i, iv in enumerate(problem["intervals"]) if iv["shape"] == alpha]
+                i, d = min(ends, key=lambda x: x[1])
+                assert d < 0.01 * h, f"edge {(k, e)} of arrangement {alpha} is no interval of the partition"
+                out.setdefault((k, e), [None, None])[alpha] = ("e", i)
+    return out
+
+
+def _follows(problem, node, truth):
+    """Whether the node's intervals map onto the answer's edges: constraint, piece, counter-clockwise order and
+    every connection made so far the answer's (a backtracking match, pieces numbered in the order made)."""
+    constraint = {}
+    for edge, conns in truth.items():
+        todo, seen = [edge], set()
+        while todo:
+            x = todo.pop()
+            if x not in seen:
+                seen.add(x)
+                todo.extend(c[1] for c in truth[x] if c[0] == "a")
+        constraint[edge] = {problem["intervals"][c[1]]["constraint"] for x in seen for c in truth[x] if c[0] == "e"}.pop()
+    mapping, piece_map = {}, {}
+
+    def ordered(p):
+        edges = [mapping[b][1] for b in node["pieces"][p]]
+        return sum(edges[(i + 1) % len(edges)] <= edges[i] for i in range(len(edges))) <= 1 or len(edges) == 1
+
+    def match(b):
+        if b == len(node["betas"]):
+            return all(ordered(p) for p in range(len(node["pieces"])))
+        c, p = node["betas"][b]
+        for edge in truth:
+            k = edge[0]
+            if constraint[edge] != c or edge in mapping.values() or piece_map.get(p, k) != k \
+                    or (p not in piece_map and k in piece_map.values()):
+                continue
+            if any(cn is not None and (cn[0] != truth[edge][a][0] or (cn[0] == "e" and cn[1] != truth[edge][a][1])
+                                       or (cn[0] == "a" and cn[1] < b and mapping[cn[1]] != truth[edge][a][1]))
+                   for a, cn in enumerate(node["conn"][b])):
+                continue
+            new = p not in piece_map
+            piece_map[p], mapping[b] = k, edge
+            if match(b + 1):
+                return True
+            del mapping[b]
+            if new:
+                del piece_map[p]
+        return False
+    return match(0)
+
+
+@pytest.mark.parametrize("K, seed", [(5, 1), (6, 0)])
+def test_the_exact_answer_is_generated_and_passes_every_test_on_its_way(monkeypatch, K, seed):
+    # the answer of exact_pair(K, seed), followed down the tree of its true partition (the pipeline's first):
+    # at each depth exactly one child is it, the near-exact pass's per-child tests (eq. 3 at 1°, closure) keep
+    # it, and the leaf is valid, screened and exact.  exact_pair(6, 0) is not found in 540 s: this says it is
+    # the size of the tree, not a test, that keeps it out (docs/performance.md, twenty-fifth session)
+    from host.dissect.approx import dissect as pipeline
+    from host.dissect.approx import search
+    from host.dissect.approx.construct import exact_pair_layout
+
+    class Built(Exception):
+        pass
+
+    def capture(problem, ctx, **kw):
+        raise Built(problem, ctx)
+
+    monkeypatch.setattr(pipeline, "tree_search", capture)
+    a, b, _, layout = exact_pair_layout(K, seed)
+    with pytest.raises(Built) as built:
+        pipeline.dissect([a, b], K, workers=1, time_limit=60)
+    problem, ctx = built.value.args
+    truth = _true_connections(problem, ctx["points_low"], ctx["h"], layout)
+    stats, node = search._new_stats(), model.root_node(problem)
+    while not model.is_complete(problem, node):
+        on_path = [ch for ch in model.children(problem, node) if _follows(problem, ch, truth)]
+        assert len(on_path) == 1, f"{len(on_path)} children at depth {node['depth'] + 1} follow the answer"
+        kept = search.ordered_children(problem, node, NEAR_EXACT, stats, True, closure=True)
+        assert any(search._leaf_key(ch) == search._leaf_key(on_path[0]) for ch in kept), \
+            f"the near-exact tests prune the answer at depth {node['depth'] + 1}"
+        node = on_path[0]
+    assert model.complete_ok(problem, node) and [len(p) for p in node["pieces"]] == [3] * K
+    ctx = dict(ctx, prune=True, closure=True)
+    bound = search.screen_leaf(problem, node, NEAR_EXACT, stats, ctx)
+    assert bound is not None
+    assert search.evaluate_leaf(problem, node, stats, ctx, bound)["obj"] < EXACT
+
+
 def test_pinched_and_unjoinable_nodes_are_not_generated_and_have_no_valid_leaf(monkeypatch):
     # exact_pair(4, 0)'s tree with the two checks off: some children pinch an arrangement or can no longer
     # join their pieces; no complete, valid solution lies below any of them (each pinch stays, each group

@@ -51,6 +51,15 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
     """(shape_a, shape_b, pieces) with an exact K-piece dissection, K ≥ 2.
 
     Shapes are kerf.shape-like dicts with 'outline' arrays; pieces are the K local outlines."""
+    return exact_pair_layout(K, seed, size, amp, n_sub)[:3]
+
+
+def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
+    """exact_pair's (shape_a, shape_b, pieces) and the answer's layout: {"glue": per arrangement the
+    (piece, edge) pairs glued to each other, "vertices": per arrangement each piece's three corners in
+    that shape's coordinates}.  Piece k's edge e runs from corner e to corner e + 1 (counter-clockwise);
+    an edge glued in no pair lies on the shape's boundary.  For tests that follow the exact answer
+    through the search."""
     if K < 2:
         raise ValueError(f"an exact pair needs at least 2 pieces, got K={K}")
     rng = np.random.default_rng(seed)
@@ -77,7 +86,7 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
             f = profiles[pa][ea]
             profiles[pb][eb] = (lambda f: (lambda s: -f(1 - s)))(f)
         local = [_wavy_polygon(t, pr, n_sub) for t, pr in zip(tris, profiles)]
-        shapes, ok = [], True
+        shapes, corners, ok = [], [], True
         for arr, glue in enumerate((glue1, glue2)):
             placed = {0: local[0]}
             vert_pos = {0: tris[0]}
@@ -98,10 +107,13 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
                 ok = False
                 break
             out = np.array(u.exterior.coords[:-1])
+            move = (lambda P: np.asarray(P, float))
             if arr == 1:
                 th = rng.uniform(0, 2 * math.pi)
                 Rm = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
-                out = out @ Rm.T + [2 * size, 0.0]
+                move = (lambda Rm: (lambda P: np.asarray(P, float) @ Rm.T + [2 * size, 0.0]))(Rm)
+                out = move(out)
+            corners.append([move(np.array(vert_pos[k])) for k in range(K)])
             shapes.append({"name": f"exact{K}_{seed}_{'ab'[arr]}", "outline": Polygon(out).simplify(1e-6).exterior.coords[:-1],
                            "holes": []})
         if ok:
@@ -110,7 +122,7 @@ def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
                 if not Polygon(pts).exterior.is_ccw:
                     pts = pts[::-1]
                 s["outline"] = pts
-            return shapes[0], shapes[1], local
+            return shapes[0], shapes[1], local, {"glue": (glue1, glue2), "vertices": corners}
     raise RuntimeError("could not construct a non-overlapping exact pair")
 
 
