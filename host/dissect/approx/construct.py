@@ -107,13 +107,13 @@ def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
                 ok = False
                 break
             out = np.array(u.exterior.coords[:-1])
-            move = (lambda P: np.asarray(P, float))
+            Rm, off = np.eye(2), np.zeros(2)
             if arr == 1:
                 th = rng.uniform(0, 2 * math.pi)
                 Rm = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
-                move = (lambda Rm: (lambda P: np.asarray(P, float) @ Rm.T + [2 * size, 0.0]))(Rm)
-                out = move(out)
-            corners.append([move(np.array(vert_pos[k])) for k in range(K)])
+                off = np.array([2 * size, 0.0])
+                out = out @ Rm.T + off
+            corners.append([np.asarray(vert_pos[k], float) @ Rm.T + off for k in range(K)])
             shapes.append({"name": f"exact{K}_{seed}_{'ab'[arr]}", "outline": Polygon(out).simplify(1e-6).exterior.coords[:-1],
                            "holes": []})
         if ok:
