@@ -376,25 +376,31 @@ def test_the_prober_takes_its_share_first_and_the_walkers_cover_the_frontier():
     assert _shares(front, 1, probing=True) == [front]
 
 
-def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch):
-    # exact_pair(3, 0) through the pipeline's §5.1 search: at depth 2 its true node has all three pieces but eq. 3's
-    # rows fix only some of their angles; the chains once took eq. 3's arbitrary θ there and pruned the answer
+def _first_search(monkeypatch, shapes, K):
+    """The problem and context of the pipeline's first tree search (its best partition), captured before it runs."""
     from host.dissect.approx import dissect as pipeline
-    from host.dissect.approx import search
-    from host.dissect.approx.construct import exact_pair
-    from host.dissect.approx.optimize import closure_gaps_of, orientation_angles_of
 
     class Built(Exception):
         pass
 
     def capture(problem, ctx, **kw):
-        raise Built(problem)
+        raise Built(problem, ctx)
 
     monkeypatch.setattr(pipeline, "tree_search", capture)
-    a, b, _ = exact_pair(3, 0)
     with pytest.raises(Built) as built:
-        pipeline.dissect([a, b], 3, workers=1, time_limit=60)
-    problem = built.value.args[0]
+        pipeline.dissect(shapes, K, workers=1, time_limit=60)
+    return built.value.args
+
+
+def test_closure_keeps_the_exact_answer_while_eq3_leaves_angles_free(monkeypatch):
+    # exact_pair(3, 0) through the pipeline's §5.1 search: at depth 2 its true node has all three pieces but eq. 3's
+    # rows fix only some of their angles; the chains once took eq. 3's arbitrary θ there and pruned the answer
+    from host.dissect.approx import search
+    from host.dissect.approx.construct import exact_pair
+    from host.dissect.approx.optimize import closure_gaps_of, orientation_angles_of
+
+    a, b, _ = exact_pair(3, 0)
+    problem, _ = _first_search(monkeypatch, [a, b], 3)
     stats, exact, free = search._new_stats(), [], 0
     stack = [(model.root_node(problem), ())]
     while stack:  # the 1° tree, eq. 3 pruning only
@@ -485,21 +491,11 @@ def test_the_exact_answer_is_generated_and_passes_every_test_on_its_way(monkeypa
     # at each depth exactly one child is it, the near-exact pass's per-child tests (eq. 3 at 1°, closure) keep
     # it, and the leaf is valid, screened and exact.  exact_pair(6, 0) is not found in 540 s: this says it is
     # the size of the tree, not a test, that keeps it out (docs/performance.md, twenty-fifth session)
-    from host.dissect.approx import dissect as pipeline
     from host.dissect.approx import search
     from host.dissect.approx.construct import exact_pair_layout
 
-    class Built(Exception):
-        pass
-
-    def capture(problem, ctx, **kw):
-        raise Built(problem, ctx)
-
-    monkeypatch.setattr(pipeline, "tree_search", capture)
     a, b, _, layout = exact_pair_layout(K, seed)
-    with pytest.raises(Built) as built:
-        pipeline.dissect([a, b], K, workers=1, time_limit=60)
-    problem, ctx = built.value.args
+    problem, ctx = _first_search(monkeypatch, [a, b], K)
     truth = _true_connections(problem, ctx["points_low"], ctx["h"], layout)
     stats, node = search._new_stats(), model.root_node(problem)
     while not model.is_complete(problem, node):
