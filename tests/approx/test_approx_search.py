@@ -443,11 +443,11 @@ def _true_connections(problem, points, h, layout):
     return out
 
 
-def _follows(problem, node, truth):
-    """Whether the node's intervals map onto the answer's edges: constraint, piece, counter-clockwise order and
-    every connection made so far the answer's (a backtracking match, pieces numbered in the order made)."""
+def _true_constraints(problem, truth):
+    """The connection constraint of each of the answer's edges: the one of the input intervals its chain of
+    adjacencies ends at."""
     constraint = {}
-    for edge, conns in truth.items():
+    for edge in truth:
         todo, seen = [edge], set()
         while todo:
             x = todo.pop()
@@ -455,6 +455,13 @@ def _follows(problem, node, truth):
                 seen.add(x)
                 todo.extend(c[1] for c in truth[x] if c[0] == "a")
         constraint[edge] = {problem["intervals"][c[1]]["constraint"] for x in seen for c in truth[x] if c[0] == "e"}.pop()
+    return constraint
+
+
+def _follows(problem, node, truth, constraint):
+    """Whether the node's intervals map onto the answer's edges: constraint (_true_constraints), piece,
+    counter-clockwise order and every connection made so far the answer's (a backtracking match, pieces
+    numbered in the order made)."""
     mapping, piece_map = {}, {}
 
     def ordered(p):
@@ -497,9 +504,10 @@ def test_the_exact_answer_is_generated_and_passes_every_test_on_its_way(monkeypa
     a, b, _, layout = exact_pair_layout(K, seed)
     problem, ctx = _first_search(monkeypatch, [a, b], K)
     truth = _true_connections(problem, ctx["points_low"], ctx["h"], layout)
+    constraint = _true_constraints(problem, truth)
     stats, node = search._new_stats(), model.root_node(problem)
     while not model.is_complete(problem, node):
-        on_path = [ch for ch in model.children(problem, node) if _follows(problem, ch, truth)]
+        on_path = [ch for ch in model.children(problem, node) if _follows(problem, ch, truth, constraint)]
         assert len(on_path) == 1, f"{len(on_path)} children at depth {node['depth'] + 1} follow the answer"
         kept = search.ordered_children(problem, node, NEAR_EXACT, stats, True, closure=True)
         assert any(search._leaf_key(ch) == search._leaf_key(on_path[0]) for ch in kept), \

@@ -210,19 +210,28 @@ def connectable(problem, node):
     together no more than the intervals left minus one per constraint."""
     if problem["A"] != 2:
         return True
-    K, ivs, cons = problem["K"], problem["intervals"], problem["constraints"]
-    rest = problem["order"][node["depth"]:]
-    cap = problem["max_chain"]
-    room = [0, 0]
-    for c in rest:
-        members = cons[c]["members"]
-        a = ivs[members[0]]["shape"]
-        same = ivs[members[1]]["shape"] == a
-        adj = max(0, (cap if (cap % 2 == 0) == same else cap - 1) - 1)
-        room[1 - a] += (adj + 1) // 2
-        room[a] += adj // 2
-    need = [_piece_groups(node, alpha, K) - 1 for alpha in range(2)]
-    return need[0] <= room[0] and need[1] <= room[1] and sum(need) <= problem["S"] - len(node["betas"]) - len(rest)
+    room = _join_room(problem, node["depth"])
+    need = [_piece_groups(node, alpha, problem["K"]) - 1 for alpha in range(2)]
+    return (need[0] <= room[0] and need[1] <= room[1]
+            and sum(need) <= problem["S"] - len(node["betas"]) - (problem["M"] - node["depth"]))
+
+
+def _join_room(problem, depth):
+    """Per arrangement, the most adjacencies the constraints after `depth` can add (connectable); kept in the
+    problem per depth, as every child of the tree search asks."""
+    cache = problem.setdefault("_join_room", {})
+    if depth not in cache:
+        ivs, cons, cap = problem["intervals"], problem["constraints"], problem["max_chain"]
+        room = [0, 0]
+        for c in problem["order"][depth:]:
+            members = cons[c]["members"]
+            a = ivs[members[0]]["shape"]
+            same = ivs[members[1]]["shape"] == a
+            adj = max(0, (cap if (cap % 2 == 0) == same else cap - 1) - 1)
+            room[1 - a] += (adj + 1) // 2
+            room[a] += adj // 2
+        cache[depth] = room
+    return cache[depth]
 
 
 def _piece_groups(node, alpha, K):
