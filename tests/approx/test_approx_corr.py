@@ -117,10 +117,10 @@ def test_six_piece_pair_gets_its_eight_pair_partition():
     assert all(len(p) >= 8 for p in parts)
 
 
-@pytest.mark.parametrize("K", [2, 3, 4])
-def test_constructed_pairs_are_exact_dissections(K):
+@pytest.mark.parametrize("K,gluing", [(2, "strip"), (3, "strip"), (4, "strip"), (4, "random"), (6, "random")])
+def test_constructed_pairs_are_exact_dissections(K, gluing):
     for seed in range(3):
-        a, b, pieces = exact_pair(K, seed)
+        a, b, pieces = exact_pair(K, seed, gluing=gluing)
         assert len(pieces) == K
         total = sum(Polygon(p).area for p in pieces)
         for s in (a, b):
@@ -129,6 +129,23 @@ def test_constructed_pairs_are_exact_dissections(K):
             assert poly.area == pytest.approx(total, rel=1e-6)
     with pytest.raises(ValueError):
         exact_pair(1, 0)
+
+
+def test_random_gluing_varies_the_connectivity_and_strip_keeps_the_old_pairs():
+    from host.dissect.approx.construct import exact_pair_layout
+
+    strip = {s: exact_pair_layout(5, s)[3]["glue"] for s in range(4)}
+    assert len({repr(g) for g in strip.values()}) == 1  # every seed of one K glues alike
+    glues = {s: exact_pair_layout(5, s, gluing="random")[3]["glue"] for s in range(4)}
+    assert len({repr(g) for g in glues.values()}) == 4
+    for arrangement in zip(*glues.values()):
+        for glue in arrangement:
+            hosts = [h for h, _ in glue]
+            assert len(set(hosts)) == len(hosts)  # a free edge takes one new piece
+    a, b, _ = exact_pair(3, 1)
+    assert np.array_equal(a["outline"], exact_pair(3, 1, gluing="strip")[0]["outline"])
+    with pytest.raises(ValueError):
+        exact_pair(3, 0, gluing="tree")
 
 
 def test_naturalistic_pair_gets_partitions_with_few_constraints():

@@ -24,6 +24,16 @@ def test_whole_pipeline_reproduces_a_constructed_exact_pair():
     assert len(doc["pieces"]) == 2
 
 
+def test_whole_pipeline_reproduces_an_exact_pair_glued_otherwise():
+    # every exact_pair seed of one K glues its triangles alike; this one puts piece 2 on piece 0 in the first
+    # arrangement, where the strip puts it on piece 1
+    a, b, _ = exact_pair(3, 1, gluing="random")
+    doc = dissect([a, b], 3, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1
+
+
 def test_allow_flip_solves_a_mirrored_exact_pair():
     # the second shape reflected: the same two pieces form it only when both are turned over.  The
     # wavy edges are near-symmetric bumps, whose mirror image and reversal fit alike (Q̄ ties), so

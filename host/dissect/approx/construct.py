@@ -47,14 +47,21 @@ def _fit(src_a, src_b, dst_a, dst_b):
     return lambda P: (np.asarray(P) - src_a) @ R.T + dst_a
 
 
-def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
+def exact_pair(K=2, seed=0, size=60.0, amp=0.12, n_sub=16, gluing="strip"):
     """(shape_a, shape_b, pieces) with an exact K-piece dissection, K ≥ 2.
 
-    Shapes are kerf.shape-like dicts with 'outline' arrays; pieces are the K local outlines."""
-    return exact_pair_layout(K, seed, size, amp, n_sub)[:3]
+    Shapes are kerf.shape-like dicts with 'outline' arrays; pieces are the K local outlines.
+    gluing: "strip" (every seed of one K glues its triangles alike: only the geometry differs) or
+    "random" (each new triangle goes onto a free edge of an earlier one drawn at random in each
+    arrangement, so the seeds also differ in connectivity)."""
+    return exact_pair_layout(K, seed, size, amp, n_sub, gluing)[:3]
 
 
-def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
+def _edge_length(tri, e):
+    return float(np.linalg.norm(tri[(e + 1) % 3] - tri[e]))
+
+
+def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16, gluing="strip"):
     """exact_pair's (shape_a, shape_b, pieces) and the answer's layout: {"glue": per arrangement the
     (piece, edge) pairs glued to each other, "vertices": per arrangement each piece's three corners in
     that shape's coordinates}.  Piece k's edge e runs from corner e to corner e + 1 (counter-clockwise);
@@ -62,6 +69,8 @@ def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
     through the search."""
     if K < 2:
         raise ValueError(f"an exact pair needs at least 2 pieces, got K={K}")
+    if gluing not in ("strip", "random"):
+        raise ValueError(f"gluing must be 'strip' or 'random', got {gluing!r}")
     rng = np.random.default_rng(seed)
     for _ in range(200):
         a, b, c_ang = size * rng.uniform(0.7, 1.0), size * rng.uniform(0.6, 0.9), rng.uniform(0.9, 1.6)
@@ -71,14 +80,20 @@ def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16):
         # glue: (piece, edge) pairs per arrangement
         glue1 = [((0, 0), (1, 0))]
         glue2 = [((0, 1), (1, 1))]
-        # piece k's edge 0 is glued to piece k-1's edge 2 in arrangement 1 (a strip) and its edge 1
-        # to piece k-2's edge 2 in arrangement 2; both host edges are still free there
+        # piece k's edge 0 is glued to a free edge in arrangement 1 and its edge 1 to one in arrangement 2:
+        # with "strip" piece k-1's edge 2 and piece k-2's edge 2 (both still free there)
+        free = [[(0, 1), (0, 2), (1, 1), (1, 2)], [(0, 0), (0, 2), (1, 0), (1, 2)]]
         for k in range(2, K):
-            host1, host2 = tris[k - 1], tris[k - 2]
-            tris.append(_triangle(np.linalg.norm(host1[0] - host1[2]), np.linalg.norm(host2[0] - host2[2]),
+            if gluing == "strip":
+                h1, h2 = (k - 1, 2), (k - 2, 2)
+            else:
+                h1, h2 = (f[int(rng.integers(len(f)))] for f in free)
+            tris.append(_triangle(_edge_length(tris[h1[0]], h1[1]), _edge_length(tris[h2[0]], h2[1]),
                                   rng.uniform(0.8, 1.8)))
-            glue1.append(((k - 1, 2), (k, 0)))
-            glue2.append(((k - 2, 2), (k, 1)))
+            glue1.append((h1, (k, 0)))
+            glue2.append((h2, (k, 1)))
+            free[0] = [x for x in free[0] if x != h1] + [(k, 1), (k, 2)]
+            free[1] = [x for x in free[1] if x != h2] + [(k, 0), (k, 2)]
         if any(min(np.linalg.norm(t[i] - t[(i + 1) % 3]) for i in range(3)) < 0.3 * size for t in tris):
             continue
         profiles = [[_profile(rng, amp) for _ in range(3)] for _ in tris]
