@@ -142,8 +142,9 @@ def test_random_gluing_varies_the_connectivity_and_strip_keeps_the_old_pairs():
         for glue in arrangement:
             hosts = [h for h, _ in glue]
             assert len(set(hosts)) == len(hosts)  # a free edge takes one new piece
-    a, b, _ = exact_pair(3, 1)
-    assert np.array_equal(a["outline"], exact_pair(3, 1, gluing="strip")[0]["outline"])
+    glue1, glue2 = strip[0]  # the strip: piece k on piece k-1's edge 2 in arrangement 1, on piece k-2's in 2
+    assert glue1[1:] == [((k - 1, 2), (k, 0)) for k in range(2, 5)]
+    assert glue2[1:] == [((k - 2, 2), (k, 1)) for k in range(2, 5)]
     with pytest.raises(ValueError):
         exact_pair(3, 0, gluing="tree")
 

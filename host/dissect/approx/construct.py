@@ -94,7 +94,7 @@ def exact_pair_layout(K=2, seed=0, size=60.0, amp=0.12, n_sub=16, gluing="strip"
             glue2.append((h2, (k, 1)))
             free[0] = [x for x in free[0] if x != h1] + [(k, 1), (k, 2)]
             free[1] = [x for x in free[1] if x != h2] + [(k, 0), (k, 2)]
-        if any(min(np.linalg.norm(t[i] - t[(i + 1) % 3]) for i in range(3)) < 0.3 * size for t in tris):
+        if any(min(_edge_length(t, i) for i in range(3)) < 0.3 * size for t in tris):
             continue
         profiles = [[_profile(rng, amp) for _ in range(3)] for _ in tris]
         for (pa, ea), (pb, eb) in glue1 + glue2:
@@ -162,7 +162,7 @@ def exact_triple(seed=0, K=2, size=60.0, amp=0.1, n_sub=16):
     for _ in range(200):
         a, b, gam = size * rng.uniform(0.7, 1.0), size * rng.uniform(0.6, 0.9), rng.uniform(1.0, 1.9)
         tri = _triangle(a, b, gam)
-        if min(np.linalg.norm(tri[i] - tri[(i + 1) % 3]) for i in range(3)) < 0.5 * size:
+        if min(_edge_length(tri, i) for i in range(3)) < 0.5 * size:
             continue
         prof_p = [_profile(rng, amp) for _ in range(3)]
         prof_q = [(lambda f: (lambda s: -f(1 - s)))(f) for f in prof_p]
