@@ -138,11 +138,11 @@ def main():
             sa, sb, _ = exact_pair(5, seed)
             rows.append(run(f"constructed exact pair K=5 seed={seed}, full pipeline", [sa, sb], 5, time_limit=a.k4_time,
                             workers=a.workers))
-        for K, seed in [(3, 0), (3, 1), (3, 3), (4, 0), (4, 1), (4, 2), (4, 3)]:
+        for K, seed in [(3, 0), (3, 1), (3, 3), (4, 0), (4, 1), (4, 2), (4, 3), (5, 0), (5, 1), (5, 2), (5, 3)]:
             # every seed above glues its pieces alike (construct.exact_pair); these are glued otherwise
             sa, sb, _ = exact_pair(K, seed, gluing="random")
             rows.append(run(f"constructed exact pair K={K} seed={seed}, random gluing, full pipeline", [sa, sb], K,
-                            time_limit=a.pipeline_time, workers=a.workers))
+                            time_limit=a.pipeline_time if K < 5 else a.k4_time, workers=a.workers))
         for seed in (0, 2):
             # no exact answer: the near-exact pass finds nothing and the paper's schedule gets the time left
             sa, sb, _ = exact_pair(3, seed)

@@ -88,14 +88,15 @@ def test_three_piece_pair_gets_its_exact_correspondences():
 def test_a_pair_whose_true_intervals_round_unequally_gets_them_at_another_segment_total():
     # exact_pair(4, 6): two of its boundary vertices turn 2.9° and -18.8°, too flat for corners, so no sample sits
     # there; at 96 segments two true pairs cover 8 samples on one side and 9 on the other, and the best partition
-    # is seven pairs 1.5 h from exact (none in 120 s); at 92 the true six pairs are exact after snapping
+    # is seven pairs 1.5 h from exact (0.92 h since snap_ends stretches the samples off one-sided corners; none in
+    # 120 s); at 92 the true six pairs are exact after snapping
     from host.dissect.approx.dissect import ALT_SEGMENTS, SEGMENTS, snapped_partitions
     from host.dissect.approx.search import EXACT
 
     shapes = list(exact_pair(4, 6)[:2])
     scaled = equalise_areas(shapes)[0]
     at_96 = snapped_partitions(scaled, SEGMENTS, 4, None, None, 2, False, 4, math.inf, discretise(scaled, SEGMENTS)[1])
-    assert at_96[0][1] > 1.0  # snapped ΣQ̄, units of h
+    assert at_96[0][1] > 0.5  # snapped ΣQ̄, units of h
     doc = dissect(shapes, 4, seed=0, workers=1, time_limit=60)
     st = doc["stats"]
     assert min(st["iou"]) > 0.99 and st["max_angle_error_deg"] < 0.1
@@ -207,9 +208,9 @@ def _searched_partitions(K, seed, keep):
 def test_snapped_interval_ends_meet_junctions_between_samples():
     # exact_pair(3, 4): two junctions of piece edges on one shape are not corners, so the sample grid
     # misses them and the best partition has ΣQ̄ ≈ 0.5 h; moving the interval ends off the grid
-    # brings it near 0, the returned positions reproduce the reported Q̄, and corner samples stay put
+    # brings it near 0 and the returned positions reproduce the reported Q̄
     from host.dissect.approx.correspond import snap_ends
-    from host.dissect.approx.shapes import arc_lengths, points_at
+    from host.dissect.approx.shapes import points_at
 
     outlines, grid, pts, h, parts = _searched_partitions(3, 4, keep=1)
     part = parts[0]
@@ -225,11 +226,41 @@ def test_snapped_interval_ends_meet_junctions_between_samples():
             zb = zb[::-1]
         q_here = math.sqrt(max((abs(za) ** 2).sum() + (abs(zb) ** 2).sum() - 2 * abs((za * zb.conj()).sum()), 0))
         assert abs(q_here - q) < 1e-6
-    for s, o in enumerate(outlines):
-        vert = arc_lengths(np.asarray(o, float))[:-1]
-        on_vertex = [i for i, u in enumerate(grid[s]) if np.min(np.abs(vert - u)) < 1e-9]
-        ends = {iv[1] for pr in part for iv in pr[:2] if iv[0] == s}
-        assert all(abs(pos[s][i] - grid[s][i]) < 1e-9 for i in on_vertex if i not in ends)
+
+
+def test_snapping_stretches_samples_off_corners_the_partner_lacks():
+    # the randomly glued exact_pair(4, 0) at 92 segments: its best partition is the true one, but two wave vertices
+    # next to junctions are corners (samples) on one shape only.  Holding them made the members' samples never
+    # correspond: ΣQ̄ stayed 0.36 h and a true end moved 0.23 h off its corner; stretched, ΣQ̄ < 0.1 h and every end
+    # lies within 0.05 h of a piece vertex.  The corners a pair maps onto corners stay put, the others move
+    from host.dissect.approx.construct import exact_pair_layout
+    from host.dissect.approx.dissect import snapped_partitions
+    from host.dissect.approx.shapes import arc_lengths, arc_positions, points_at
+
+    a, b, _, layout = exact_pair_layout(4, 0, gluing="random")
+    scaled = equalise_areas([a, b])[0]
+    outlines = [s["outline"] for s in scaled]
+    _, q, part, pos, h, _ = snapped_partitions(scaled, 92, 4, None, None, 2, False, 1, math.inf, 1.0)[0]
+    assert len(part) == 6 and q / h < 0.1
+    vertices = [np.array([c for tri in layout["vertices"][alpha] for c in tri]) for alpha in range(2)]
+    for pr in part:
+        for s, start, L in pr[:2]:
+            ends = points_at(outlines[s], pos[s][[start, (start + L) % len(pos[s])]])
+            assert all(np.min(np.linalg.norm(vertices[s] - e, axis=1)) < 0.05 * h for e in ends)
+    grid = [arc_positions(o, p) for o, p in zip(outlines, discretise(scaled, 92)[0])]
+    corner = [{i for i, u in enumerate(g) if np.min(np.abs(arc_lengths(np.asarray(o, float))[:-1] - u)) < 1e-9}
+              for g, o in zip(grid, outlines)]
+    common, lone = 0, 0
+    for (sa, s0, L), (sb, t0, _), _, _ in part:
+        for j in range(1, L):
+            i, k = (s0 + j) % len(grid[sa]), (t0 + (L - j if sa == sb else j)) % len(grid[sb])
+            if i in corner[sa] and k in corner[sb]:
+                common += 1
+                assert abs(pos[sa][i] - grid[sa][i]) < 1e-9 and abs(pos[sb][k] - grid[sb][k]) < 1e-9
+            elif i in corner[sa] or k in corner[sb]:
+                moved = abs(pos[sa][i] - grid[sa][i]) if i in corner[sa] else abs(pos[sb][k] - grid[sb][k])
+                lone += moved > 0.1 * h
+    assert common > 0 and lone > 0
 
 
 def test_parity_fix_moves_the_arc_count_that_rounding_left_furthest_from_its_length():

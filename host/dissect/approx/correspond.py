@@ -788,8 +788,8 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     pairs its two intervals belong to; then Powell's method on all ends together, within the same
     bounds.  Both penalise (CAP_WEIGHT) a pair's angle bound above the largest of the partition's
     pairs on the grid.  The samples inside an interval then stretch with its
-    moved ends (samples on outline vertices — its corners — stay), so every interval keeps its
-    segment count and indices.
+    moved ends (samples on outline vertices that its pair maps onto vertices — their common corners —
+    stay), so every interval keeps its segment count and indices.
     positions: per shape the arc position of every sample.  Returns (positions, partition with
     the pairs' Q̄ recomputed)."""
     n = [len(p) for p in positions]
@@ -801,10 +801,23 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     ends = [{iv[1]: float(pos[s][iv[1]]) for pr in partition for iv in pr[:2] if iv[0] == s}
             for s in range(len(outlines))]
     grid = [dict(e) for e in ends]  # an end stays within reach·h of its sample: ends never cross
+    # Inside an interval only the samples on outline vertices that the pair maps onto samples on vertices stay.
+    # Why not all on vertices: a wavy piece edge's vertex can be a corner (a sample) on one shape and not on the
+    # other, whose corner test sees a junction next to it; held, it kept the two members' samples from ever
+    # corresponding, and snap_ends moved a true end off its corner by 0.23 h to trade that off (the randomly glued
+    # exact_pair(4, 0): ΣQ̄ 0.36 h on the true partition, its connectivity 2.7° at the search resolution and 16.4°
+    # refined; stretched instead, ΣQ̄ 0.03 h, ends within 0.02 h of the true ones, 0.55°)
+    stays = {}
+    for pr in partition:
+        (sa, s0, L), (sb, t0, _) = pr[:2]
+        back = (sa == sb) != pr[3]  # the second member runs backwards along the first (_pair_z)
+        j = np.arange(1, L)
+        both = on_vertex[sa][(s0 + j) % n[sa]] & on_vertex[sb][(t0 + (L - j if back else j)) % n[sb]]
+        stays[(sa, s0)], stays[(sb, t0)] = both, both[::-1] if back else both
 
     def span(s, start, L):
         """The interval's L+1 sample positions (unwrapped) with its ends where `ends` has them: the
-        samples between stretch with the ends, those on outline vertices (its corners) stay."""
+        samples between stretch with the ends, those in `stays` (the pair's common corners) stay."""
         j = (start + L) % n[s]
         a0, a, b0, b = grid[s][start], ends[s][start], grid[s][j], ends[s][j]
         shift = per[s] if b0 <= a0 else 0.0
@@ -812,7 +825,7 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
         idx = (start + np.arange(1, L)) % n[s]
         u = pos[s][idx]
         u = np.where(u < a0, u + per[s], u)
-        fixed = u[on_vertex[s][idx]]
+        fixed = u[stays[(s, start)]]
         return np.interp(np.concatenate([[a0], u, [b0]]), np.concatenate([[a0], fixed, [b0]]),
                          np.concatenate([[a], fixed, [b]]))
 
