@@ -248,8 +248,8 @@ def test_snapping_stretches_samples_off_corners_the_partner_lacks():
             ends = points_at(outlines[s], pos[s][[start, (start + L) % len(pos[s])]])
             assert all(np.min(np.linalg.norm(vertices[s] - e, axis=1)) < 0.05 * h for e in ends)
     grid = [arc_positions(o, p) for o, p in zip(outlines, discretise(scaled, 92)[0])]
-    corner = [{i for i, u in enumerate(g) if np.min(np.abs(arc_lengths(np.asarray(o, float))[:-1] - u)) < 1e-9}
-              for g, o in zip(grid, outlines)]
+    vertex_arcs = [arc_lengths(np.asarray(o, float))[:-1] for o in outlines]
+    corner = [{i for i, u in enumerate(g) if np.min(np.abs(v - u)) < 1e-9} for g, v in zip(grid, vertex_arcs)]
     common, lone = 0, 0
     for (sa, s0, L), (sb, t0, _), _, _ in part:
         for j in range(1, L):
