@@ -34,6 +34,19 @@ def test_whole_pipeline_reproduces_an_exact_pair_glued_otherwise():
     assert st["max_angle_error_deg"] < 0.1
 
 
+@pytest.mark.slow
+def test_five_pieces_glued_at_random_under_a_cut_frontier():
+    # exact_pair(5, 2) glued at random: the depth-M/2 level is too large, so the frontier is cut at depth 2 (94 nodes
+    # with hundreds of children each) and the answer lies under its 2nd node.  With the walker walking its share
+    # first (the even nodes) the search needed 286–472 s; walking the cut frontier in order, 47–59 s on 2 cores
+    a, b, _ = exact_pair(5, 2, gluing="random")
+    doc = dissect([a, b], 5, time_limit=240, seed=0, workers=2)
+    st = doc["stats"]
+    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
+    assert st["max_angle_error_deg"] < 0.1
+    assert len(doc["pieces"]) == 5
+
+
 def test_allow_flip_solves_a_mirrored_exact_pair():
     # the second shape reflected: the same two pieces form it only when both are turned over.  The
     # wavy edges are near-symmetric bumps, whose mirror image and reversal fit alike (Q̄ ties), so

@@ -376,6 +376,19 @@ def test_the_prober_takes_its_share_first_and_the_walkers_cover_the_frontier():
     assert _shares(front, 1, probing=True) == [front]
 
 
+def test_on_a_cut_frontier_the_walkers_walk_it_in_order():
+    from host.dissect.approx.search import _shares
+
+    front = list(range(11))
+    walker, prober = _shares(front, 2, probing=True, walk_all=True)
+    assert walker == front  # the walk of one process
+    assert prober == [1, 3, 5, 7, 9, 0, 2, 4, 6, 8, 10]
+    *walkers, prober = _shares(front, 3, probing=True, walk_all=True)
+    assert walkers == [[0, 2, 4, 6, 8, 10], [1, 3, 5, 7, 9]]
+    assert prober[:4] == [2, 5, 8, 0] and sorted(prober) == front
+    assert _shares(front, 2, walk_all=True) == [[0, 2, 4, 6, 8, 10], [1, 3, 5, 7, 9]]  # no prober: shares
+
+
 def _first_search(monkeypatch, shapes, K):
     """The problem and context of the pipeline's first tree search (its best partition), captured before it runs."""
     from host.dissect.approx import dissect as pipeline

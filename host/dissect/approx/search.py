@@ -97,14 +97,12 @@ NEAR_NLP = False
 # (measured before the eq. 3 solve was shared with the closure test, _eq3_and_closure)
 CLOSURE_LEVELS = 3
 # With two workers or more the near-exact pass gives one of them to probes (beyond the paper): it takes the
-# children of each frontier node of its share, then of the rest, and walks each child depth first for at most
-# PROBE_NODES nodes, then again with PROBE_GROWTH times the budget, while the other workers walk their shares
-# and then the prober's (_shares).  Why: where the frontier order is wrong the plain walk spends its time in
-# the subtrees before the right one.  exact_pair(5, 1)'s exact leaf lies under the 14th of 397 frontier nodes,
-# whose 125 children tie at an eq. 3 bound of 0, the true one 92nd; walking, two workers found nothing in 900 s;
-# with the prober 135.7 s (exact_pair(5, 3): 137.1 s, before none in 300 s).  The cost: exact_pair(5, 0)'s
-# leaf, under a node of the prober's share, comes in 78.8 s instead of 36.8 s (walking that share is faster
-# than probing it there)
+# children of each frontier node of its round-robin share, then of the rest, and walks each child depth first
+# for at most PROBE_NODES nodes, then again with PROBE_GROWTH times the budget, while the other workers walk
+# their shares and then the prober's (_shares).  Why: where the frontier order is wrong the plain walk spends its
+# time in the subtrees before the right one.  exact_pair(5, 1)'s exact leaf lies under the 14th of 397 frontier
+# nodes, whose 125 children tie at an eq. 3 bound of 0, the true one 92nd; walking, two workers found nothing
+# in 900 s; with the prober 135.7 s (exact_pair(5, 3): 137.1 s, before none in 300 s).
 PROBE_NODES = 8
 PROBE_GROWTH = 8
 
@@ -577,7 +575,13 @@ def _schedule(problem, ctx, workers, seed):
             front = [front[i] for i in sorted(range(len(front)), key=lambda i: (simplicity(front[i]), tie[i]))]
         stats["frontier_kept"] = len(front)
         probing = pool is not None and ctx["order_children"]  # the near-exact pass on two processes or more
-        shares = _shares(front, workers, probing)
+        # where the frontier is cut above M/2 (frontier_limit) the walkers walk the whole frontier in order, not their
+        # shares first.  Why: each node of such a frontier has hundreds of children, and the prober's first round over
+        # its share does not end: the randomly glued exact_pair(5, 2)'s answer lies under the 2nd of 94 frontier nodes
+        # (the prober's share), 55 s of walking away; with the shares it was found in 286.4 s (471.8 s of 540 in another
+        # run), walking them all in 46.8 s.  Not where the frontier is at M/2: there the shares found exact_pair(5, 1)
+        # glued at random after 1 115 nodes, walking all after 2 396 (9.0 and 13.1 s)
+        shares = _shares(front, workers, probing, walk_all=ctx["front_depth"] < d1)
         results = _parallel(pool, _expand_star, [(problem, share, dict(ctx, probe=probing and w == workers - 1))
                                                  for w, share in enumerate(shares)])
     finally:
@@ -593,15 +597,19 @@ def _schedule(problem, ctx, workers, seed):
     return sols[:ctx["keep"]], stats
 
 
-def _shares(front, workers, probing=False):
+def _shares(front, workers, probing=False, walk_all=False):
     """Each worker's frontier nodes, in its order: round-robin shares; with `probing` the last worker is the
     prober (PROBE_NODES), which probes its own share first and then the rest of the frontier, while the walkers
-    walk their shares and then the prober's, split among them (so the plain walk still covers every node)."""
+    walk their shares and then the prober's, split among them (so the plain walk still covers every node); with
+    `walk_all` too the walkers walk the whole frontier in order instead, dealt round-robin among them (with two
+    workers the one walker walks it all: the walk of one process)."""
     shares = [front[w::workers] for w in range(workers)]
     if not probing or workers < 2:
         return shares
     own = shares[-1]
     rest = [n for i, n in enumerate(front) if i % workers != workers - 1]
+    if walk_all:
+        return [front[w::workers - 1] for w in range(workers - 1)] + [own + rest]
     return [shares[w] + own[w::workers - 1] for w in range(workers - 1)] + [own + rest]
 
 
