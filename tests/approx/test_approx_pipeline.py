@@ -28,10 +28,16 @@ def test_whole_pipeline_reproduces_an_exact_pair_glued_otherwise():
     # every exact_pair seed of one K glues its triangles alike; this one puts piece 2 on piece 0 in the first
     # arrangement, where the strip puts it on piece 1
     a, b, _ = exact_pair(3, 1, gluing="random")
-    doc = dissect([a, b], 3, time_limit=120, seed=0, workers=1)
+    _reproduced_exactly([a, b], 3, time_limit=120, workers=1)
+
+
+def _reproduced_exactly(shapes, K, **kw):
+    """The pipeline's dissection of an exact pair (seed 0): IoU ≥ 0.99 with each target, under 0.1°, K pieces."""
+    doc = dissect(shapes, K, seed=0, **kw)
     st = doc["stats"]
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 0.1
+    assert len(doc["pieces"]) == K
 
 
 @pytest.mark.slow
@@ -40,11 +46,7 @@ def test_five_pieces_glued_at_random_under_a_cut_frontier():
     # with hundreds of children each) and the answer lies under its 2nd node.  With the walker walking its share
     # first (the even nodes) the search needed 286–472 s; walking the cut frontier in order, 47–59 s on 2 cores
     a, b, _ = exact_pair(5, 2, gluing="random")
-    doc = dissect([a, b], 5, time_limit=240, seed=0, workers=2)
-    st = doc["stats"]
-    assert all(v >= 0.99 for v in st["iou"]), st["iou"]
-    assert st["max_angle_error_deg"] < 0.1
-    assert len(doc["pieces"]) == 5
+    _reproduced_exactly([a, b], 5, time_limit=240, workers=2)
 
 
 def test_allow_flip_solves_a_mirrored_exact_pair():
