@@ -402,6 +402,10 @@ def children(problem, node):
                 grow(close(cur, b, alpha, ("e", m)), rest, [x for x in todo if x != m], n_beta)
         if n_beta >= cap:
             return
+        if n_beta + 1 == cap and any(all(ivs[m]["shape"] != x for m in todo) for x in range(A) if x != alpha):
+            # the last interval the cap allows would open a slot that no member left can close (with two shapes:
+            # every chain of the wrong parity); those states were half the children's work
+            return
         for k, g, flip in _placements(problem, cur, cur["betas"][b][1]):
             if not glu.insert_ok(k, g, db):
                 continue
