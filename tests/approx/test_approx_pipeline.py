@@ -5,6 +5,7 @@ the two unions exists exactly.  The correspondence search has to find the bounda
 and their pairing on its own (corners on sample points, equal segment counts for equal arcs),
 then the tree search and eq. 1 have to reproduce both arrangements."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 from host.dissect.approx.construct import exact_pair, mirror_shape
 from host.dissect.approx.dissect import aligned_segments, dissect, interval_limits, polygon_feature
 from host.dissect.approx.shapes import straight_edged
+from host.errors import JobFailed
 
 
 def test_whole_pipeline_reproduces_a_constructed_exact_pair():
@@ -38,6 +40,16 @@ def _reproduced_exactly(shapes, K, **kw):
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 0.1
     assert len(doc["pieces"]) == K
+
+
+def test_a_failed_search_says_what_it_met():
+    # exact_pair(3, 0) has no 2-piece answer: its one set of correspondences is searched to the end in under a second
+    a, b, _ = exact_pair(3, 0)
+    with pytest.raises(JobFailed) as e:
+        dissect([a, b], 2, time_limit=15, seed=0, workers=1)
+    m = re.search(r"no 2-piece dissection found within the limits \(time limit 15 s\): (\d+) search nodes over 1 set "
+                  r"of correspondences; no complete solution under the pruning threshold$", str(e.value))
+    assert m and int(m.group(1)) > 0, str(e.value)
 
 
 @pytest.mark.slow

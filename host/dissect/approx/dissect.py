@@ -571,7 +571,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             if search(pi, now + (deadline - now) / (len(parts) - pi)):
                 break  # an exact dissection: no other set of correspondences can do better
     if not found:
-        raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s)")
+        raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s){_what_was_met(all_stats)}")
     found.sort(key=lambda f: (f[0], f[1], f[2]))
     r = refine_factor
     result = None
@@ -617,6 +617,26 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
                   "search": all_stats},
     }
     return doc
+
+
+def _what_was_met(all_stats):
+    """The failure message's account of the search (its stats summed over the partitions): what became of the
+    complete solutions it met, so that a user can tell a search cut short from shapes whose connectivities do not
+    make pieces (the shipped naturalistic pairs: every complete solution under the threshold has a piece that winds
+    wrongly)."""
+    tot = {}
+    for st in all_stats:
+        for k in ("nodes", "rejected_shape", "rejected_start", "leaves", "rejected_overlap"):
+            tot[k] = tot.get(k, 0) + st.get(k, 0)
+    if not tot.get("nodes"):
+        return ""
+    n = sum(1 for st in all_stats if "M" in st)  # not the polygon screen's summary
+    out = f": {tot['nodes']} search nodes over {n} set{'s' if n != 1 else ''} of correspondences"
+    if not (tot["rejected_shape"] or tot["rejected_start"] or tot["leaves"]):
+        return out + "; no complete solution under the pruning threshold"
+    return (out + f"; complete solutions under the pruning threshold: {tot['rejected_shape']} with a piece that cannot"
+            f" be a simple polygon, {tot['rejected_start']} too far from the shapes to start eq. 1 from,"
+            f" {tot['leaves']} solved by eq. 1 ({tot['rejected_overlap']} of them with overlapping pieces)")
 
 
 def snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, keep, deadline, h_unit):
