@@ -20,7 +20,7 @@ import time
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from host.dissect.approx import model
+from host.dissect.approx import model, topology
 from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import (best_group_partitions, best_partitions, edge_vectors, groups_from_pairs,
                                             mirror_centre, partition_key, rotation_shifts, snap_ends,
@@ -380,6 +380,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 
     Three or more shapes go through the same pipeline with one arrangement per shape (the
     issue's item beyond the paper; model.py describes the groups that replace pairs)."""
+    topology.warm_up()  # not on the search's clock
     t0 = time.monotonic()
     deadline = t0 + time_limit
     if K < 2:

@@ -252,3 +252,18 @@ def gluing_labels(lens, flat, rev, outer, codes, n_intervals):
     cyc, _ = _boundary_cycles(nxt, glue)
     comp = _face_components(face_of, glue, len(lens) + 1)
     return cyc, comp[face_of], dart_of_beta, dart_of_interval
+
+
+def warm_up():
+    """Compile (or load from numba's cache) every kernel the tree search calls, with the argument types it passes,
+    before a timed search starts: compiling inside the first search took 2–3 s, so on a fresh install a polygon
+    partition's 1.5 s first look (dissect.POLYGON_LOOK_SECONDS) ran out before its exact answer and the screen
+    returned another partition's (the isosceles triangle ↔ parallelogram: set 19 instead of 1).  The arrangement is
+    one piece with two intervals, each external to one of the shape's two intervals."""
+    lens, flat, outer, codes = (np.array(v, np.int64) for v in ([2], [0, 1], [0, 1], [-2, -3]))
+    rev = np.zeros(1, np.bool_)
+    for step in (1, 2):
+        nxt, face_of, glue, _, _ = flat_darts(lens, flat, rev, outer, codes, step, 2)
+        genus_zero_darts(nxt, face_of, glue, 2, step == 1)
+        pinched_darts(nxt, face_of, glue, 2, step)
+    gluing_labels(lens, flat, rev, outer, codes, 2)
