@@ -283,7 +283,7 @@ def test_pinches_of_a_partial_arrangement_are_found_before_it_is_complete():
     assert pinched_darts(*dart_arrays([[0, 1, 2, 3, 4, 5], [6, 7]], {0: 7, 4: 6}), 2)
 
 
-def test_warm_up_compiles_what_the_search_calls(tmp_path):
+def test_warm_up_compiles_what_the_search_calls(tmp_path, repo_root):
     # in a fresh process with an empty numba cache: after topology.warm_up a whole search compiles nothing more (its
     # kernels' argument types are the warm-up's), so no compiling falls on a search's clock
     import subprocess
@@ -304,7 +304,6 @@ doc = dissect([a, b], 2, segments=64, partitions=2, time_limit=60, seed=0, worke
 assert min(doc["stats"]["iou"]) >= 0.97, doc["stats"]["iou"]
 assert [list(k.signatures) for k in kernels] == warm, ([list(k.signatures) for k in kernels], warm)
 """
-    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    r = subprocess.run([sys.executable, "-c", code, repo], env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-c", code, str(repo_root)], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]

@@ -625,11 +625,9 @@ def _what_was_met(all_stats):
     complete solutions it met, so that a user can tell a search cut short from shapes whose connectivities do not
     make pieces (the shipped naturalistic pairs: every complete solution under the threshold has a piece that winds
     wrongly)."""
-    tot = {}
-    for st in all_stats:
-        for k in ("nodes", "rejected_shape", "rejected_start", "leaves", "rejected_overlap"):
-            tot[k] = tot.get(k, 0) + st.get(k, 0)
-    if not tot.get("nodes"):
+    tot = {k: sum(st.get(k, 0) for st in all_stats)
+           for k in ("nodes", "rejected_shape", "rejected_start", "leaves", "rejected_overlap")}
+    if not tot["nodes"]:
         return ""
     n = sum(1 for st in all_stats if "M" in st)  # not the polygon screen's summary
     out = f": {tot['nodes']} search nodes over {n} set{'s' if n != 1 else ''} of correspondences"
