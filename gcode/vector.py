@@ -60,8 +60,12 @@ def join_open(polylines, tol):
     return rings, done
 
 
-def group_contours(rings, engraves, path, repair=False):
-    """kerf.pieces/1 pieces from closed rings (outlines/holes by containment) and engrave polylines."""
+REPAIR_HINT = " (--repair fixes it)"
+
+
+def group_contours(rings, engraves, path, repair=False, repair_hint=REPAIR_HINT):
+    """kerf.pieces/1 pieces from closed rings (outlines/holes by containment) and engrave polylines;
+    `repair_hint` ends the message on a self-intersecting outline (empty where the command has no --repair)."""
     if not rings:
         raise InputError(path, None, "empty document: no closed contour to cut")
     polys = []
@@ -71,7 +75,7 @@ def group_contours(rings, engraves, path, repair=False):
             where = explain_validity(poly)
             if not repair:
                 raise InputError(path, f"contour near ({r[0][0]:.2f}, {r[0][1]:.2f})",
-                                 f"self-intersecting outline: {where} (--repair fixes it)")
+                                 f"self-intersecting outline: {where}{repair_hint}")
             fixed = make_valid(poly)
             parts = [g for g in getattr(fixed, "geoms", [fixed]) if g.geom_type == "Polygon"]
             poly = max(parts, key=lambda g: g.area)
@@ -170,7 +174,7 @@ def _svg_walk(node, engrave_ctx, out):
             out.append((child, eng or blue))
 
 
-def read_svg(path, tolerance=0.02, repair=False):
+def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     import svgelements as se
 
     from host.fileio import read_text
@@ -211,7 +215,7 @@ def read_svg(path, tolerance=0.02, repair=False):
                 open_lines.append(mm)
     joined, still_open = join_open(open_lines, max(tolerance, 1e-3))
     _check_open(still_open, path, "path")
-    return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair), source=path.name)
+    return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair, repair_hint), source=path.name)
 
 
 # ---------------------------------------------------------------- DXF
@@ -225,7 +229,7 @@ def _dxf_entities(msp):
             yield e
 
 
-def read_dxf(path, tolerance=0.02, repair=False):
+def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     import ezdxf
     from ezdxf import path as dxfpath
 
@@ -261,4 +265,4 @@ def read_dxf(path, tolerance=0.02, repair=False):
                 open_lines.append(pts)
     joined, still_open = join_open(open_lines, max(tolerance, 1e-3))
     _check_open(still_open, path, "entity")
-    return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair), source=path.name)
+    return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair, repair_hint), source=path.name)

@@ -2,6 +2,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
@@ -97,6 +98,7 @@ def test_svg_and_dxf_readers(tmp_path):
     assert poly.exterior.is_ccw
     assert max(y for _, y in s["outline"]) <= 1e-9  # SVG's y-down became y-up
     doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4  # mm (ezdxf's new drawings are in metres)
     doc.modelspace().add_lwpolyline([(0, 0), (20, 0), (20, 20), (0, 20)], close=True)
     dxf = tmp_path / "s.dxf"
     doc.saveas(dxf)
@@ -107,14 +109,72 @@ def test_svg_and_dxf_readers(tmp_path):
 def test_svg_reader_keeps_corners_and_samples_curves(tmp_path):
     # uniform samples along the whole path used to cut each corner off (a rectangle came back with
     # eight edges, four of them 0.2 units long)
-    svg = tmp_path / "r.svg"
-    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
-                   '<rect x="0" y="0" width="90" height="40"/>'
-                   '<path d="M0,60 L50,60 Q80,80 50,100 L0,100 Z" transform="translate(0,0)"/></svg>')
-    from host.dissect.approx.shapes import _closed_rings_svg
-    rect, mixed = _closed_rings_svg(svg)
-    assert sorted(map(tuple, rect.tolist())) == [(0.0, -40.0), (0.0, 0.0), (90.0, -40.0), (90.0, 0.0)]
-    assert len(mixed) > 20  # the quadratic curve is sampled, its two lines are not
-    assert [0.0, -60.0] in mixed.tolist() and [50.0, -60.0] in mixed.tolist() and [50.0, -100.0] in mixed.tolist()
+    rect, mixed = tmp_path / "r.svg", tmp_path / "m.svg"
+    rect.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+                    '<rect x="0" y="0" width="90" height="40"/></svg>')
+    mixed.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+                     '<path d="M0,60 L50,60 Q80,80 50,100 L0,100 Z" transform="translate(0,0)"/></svg>')
+    r = read_shape(rect)["outline"]
+    assert sorted(map(tuple, r.tolist())) == [(0.0, -40.0), (0.0, 0.0), (90.0, -40.0), (90.0, 0.0)]
+    m = read_shape(mixed)["outline"]
+    assert len(m) > 20  # the quadratic curve is sampled, its two lines are not
+    assert [0.0, -60.0] in m.tolist() and [50.0, -60.0] in m.tolist() and [50.0, -100.0] in m.tolist()
     # 50 × 40 plus the curve's bulge, 2/3 × 40 × 15 (a parabola's segment)
-    assert Polygon(mixed).area == pytest.approx(2000 + 400, rel=2e-3)
+    assert Polygon(m).area == pytest.approx(2000 + 400, rel=2e-3)
+
+
+def test_drawings_are_read_in_millimetres(tmp_path):
+    # an SVG of width="96mm" was read in CSS pixels (3.78 times too large, and so were the pieces to cut)
+    svg = tmp_path / "mm.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="96mm" height="50mm" viewBox="0 0 96 50">'
+                   '<circle cx="40" cy="25" r="20"/></svg>')
+    c = read_shape(svg)["outline"]
+    assert Polygon(c).area == pytest.approx(math.pi * 400, rel=2e-3)
+    assert np.allclose(c.min(axis=0), [20, 5], atol=0.05) and np.allclose(c.max(axis=0), [60, 45], atol=0.05)
+    inch = tmp_path / "in.svg"
+    inch.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="2in" height="1in" viewBox="0 0 2 1">'
+                    '<rect x="0" y="0" width="2" height="1"/></svg>')
+    assert Polygon(read_shape(inch)["outline"]).area == pytest.approx(2 * 25.4 ** 2, rel=1e-6)
+    import ezdxf
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 1  # inches
+    doc.modelspace().add_lwpolyline([(0, 0), (2, 0), (2, 1), (0, 1)], close=True)
+    dxf = tmp_path / "in.dxf"
+    doc.saveas(dxf)
+    assert Polygon(read_shape(dxf)["outline"]).area == pytest.approx(2 * 25.4 ** 2, rel=1e-6)
+
+
+def test_dxf_outline_of_separate_lines_and_arcs(tmp_path):
+    # CAD exports often break an outline into LINE and ARC entities: they are joined end to end
+    import ezdxf
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4  # mm
+    msp = doc.modelspace()
+    msp.add_line((0, 0), (40, 0))
+    msp.add_line((0, 20), (0, 0))
+    msp.add_arc((40, 10), 10, -90, 90)  # the right end rounded
+    msp.add_line((40, 20), (0, 20))
+    dxf = tmp_path / "lines.dxf"
+    doc.saveas(dxf)
+    s = read_shape(dxf)
+    assert Polygon(s["outline"]).area == pytest.approx(800 + math.pi * 50, rel=2e-3)
+    assert Polygon(s["outline"]).exterior.is_ccw
+    doc = ezdxf.new()
+    doc.modelspace().add_line((0, 0), (10, 0))
+    doc.modelspace().add_line((10, 0), (10, 10))
+    gap = tmp_path / "open.dxf"
+    doc.saveas(gap)
+    with pytest.raises(InputError, match="open path") as e:
+        read_shape(gap)
+    assert "entity from" in e.value.place
+
+
+def test_drawn_self_intersection_names_no_flag_approx_lacks(run_kerf, tmp_path):
+    bow = tmp_path / "bow.svg"
+    bow.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+                   '<path d="M0,0 L10,10 L10,0 L0,10 Z"/></svg>')
+    b = _shape(tmp_path / "b.json", BAR)
+    r = run_kerf("dissect", "approx", bow, b, "--pieces", "2", "-o", tmp_path / "o.json")
+    assert r.returncode == 2 and "self-intersecting" in r.stderr and "bow.svg" in r.stderr
+    assert "--repair" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.json").exists()

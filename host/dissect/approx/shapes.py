@@ -1,8 +1,7 @@
 """Input shapes for approximate dissection: reading, checking, equal-area scaling, resampling.
 
-Reads SVG (svgelements), DXF (ezdxf) and kerf.shape/1 JSON into plain dicts
-``{"name", "outline": (n,2) float array CCW, "holes": []}``.  The CAM room's
-`gcode/` has no contour reader yet, so this module carries a small one of its own.
+Reads SVG and DXF drawings (through the CAM room's reader, gcode.vector) and kerf.shape/1 JSON into
+plain dicts ``{"name", "outline": (n,2) float array CCW, "holes": []}``.
 """
 from pathlib import Path
 
@@ -10,102 +9,31 @@ import numpy as np
 from shapely.geometry import Polygon
 from shapely.validation import explain_validity
 
+from gcode.vector import read_dxf, read_svg
 from host.errors import InputError
 from host.fileio import check_format, read_json
 
 SHAPE_FORMAT = "kerf.shape/1"
 
 
-SVG_STEP = 0.25  # curve sampling step in user units (at most SVG_POINTS points a ring)
-SVG_POINTS = 4000
+DRAWING_TOLERANCE = 0.02  # mm: how far a flattened curve of an SVG or DXF drawing may stray from it
 
 
-def _closed_rings_svg(path):
-    import svgelements as se
+def _shape_from_drawing(path, reader):
+    """The one outline of an SVG or DXF drawing, read as `kerf gcode` reads it (gcode.vector: units to mm, y up,
+    curves flattened within DRAWING_TOLERANCE, open entities joined end to end); holes and more outlines are refused.
 
-    try:
-        doc = se.SVG.parse(str(path))
-    except Exception as e:  # svgelements raises many kinds on malformed XML
-        raise InputError(path, None, f"cannot parse SVG: {e}") from None
-    rings = []
-    for el in doc.elements():
-        if not isinstance(el, se.Shape):
-            continue
-        p = se.Path(el)
-        if len(p) == 0:
-            continue
-        for sub in p.as_subpaths():
-            pts = _svg_ring(se, se.Path(sub))
-            if pts is not None:
-                rings.append(pts)
-    return rings
-
-
-def _svg_ring(se, sub):
-    """One closed subpath as points: a straight segment by its start point, a curve sampled about every
-    SVG_STEP.  Why not uniform samples along the whole path: they cut every corner off with a short
-    chamfer, and a rectangle became an octagon whose 0.2-unit edges no dissection of it cuts."""
-    length = sub.length(error=1e-4)
-    if not length or length <= 0:
-        return None
-    step = max(SVG_STEP, length / SVG_POINTS)
-    out = []
-    for seg in sub:
-        if isinstance(seg, se.Move) or seg.start is None or seg.end is None:
-            continue
-        if isinstance(seg, (se.Line, se.Close)):
-            out.append((seg.start.x, seg.start.y))
-            continue
-        k = max(2, int(seg.length(error=1e-4) / step))
-        out.extend((q[0], q[1]) for q in np.asarray(seg.npoint(np.linspace(0.0, 1.0, k, endpoint=False)), float))
-    pts = np.asarray(out, float).reshape(-1, 2)
-    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
-    pts = pts[keep]
-    if len(pts) > 1 and np.linalg.norm(pts[0] - pts[-1]) <= 1e-9:
-        pts = pts[:-1]
-    if len(pts) < 3:
-        return None
-    pts[:, 1] = -pts[:, 1]  # SVG is y-down; kerf coordinates are y-up
-    return pts
-
-
-def _closed_rings_dxf(path):
-    import ezdxf
-    from ezdxf import path as dxfpath
-
-    try:
-        doc = ezdxf.readfile(str(path))
-    except (IOError, ezdxf.DXFStructureError) as e:
-        raise InputError(path, None, f"cannot read DXF: {e}") from None
-    rings = []
-    for ent in doc.modelspace():
-        try:
-            p = dxfpath.make_path(ent)
-        except (TypeError, ValueError):
-            continue
-        for sub in p.sub_paths():
-            pts = np.array([(v.x, v.y) for v in sub.flattening(0.05)], float)
-            if len(pts) >= 4 and np.allclose(pts[0], pts[-1]):
-                rings.append(pts[:-1])
-    return rings
-
-
-def _shape_from_rings(path, rings):
-    """The one outline among closed rings; rings inside it are holes, which are refused."""
-    rings = [r for r in rings if len(r) >= 3 and abs(Polygon(r).area) > 0]
-    if not rings:
-        raise InputError(path, None, "no closed outline found")
-    areas = [abs(Polygon(r).area) for r in rings]
-    outer = int(np.argmax(areas))
-    outline = rings[outer]
-    outer_poly = Polygon(outline).buffer(0)
-    for i, r in enumerate(rings):
-        if i == outer:
-            continue
-        if outer_poly.contains(Polygon(r).representative_point()):
-            raise InputError(path, f"outline {i}", "shape has a hole; holes are not supported by approximate dissection")
-        raise InputError(path, f"outline {i}", "more than one separate outline; one connected shape is expected")
-    return {"name": Path(path).stem, "outline": outline, "holes": []}
+    Why the CAM room's reader: a small one of this room's own read an SVG of width="96mm" in CSS pixels (3.78
+    times the size, and the pieces for cutting with it), ignored a DXF's $INSUNITS and found no outline in one
+    drawn as separate LINE entities."""
+    pieces = reader(path, tolerance=DRAWING_TOLERANCE, repair_hint="")["pieces"]
+    if len(pieces) > 1:
+        x, y = pieces[1]["outline"][0]
+        raise InputError(path, f"outline near ({x:.2f}, {y:.2f})",
+                         "more than one separate outline; one connected shape is expected")
+    if pieces[0]["holes"]:
+        raise InputError(path, "outline", "shape has a hole; holes are not supported by approximate dissection")
+    return {"name": Path(path).stem, "outline": np.asarray(pieces[0]["outline"], float), "holes": []}
 
 
 def _shape_from_json(path):
@@ -129,9 +57,9 @@ def read_shape(path):
         raise InputError(path, None, "no such file")
     suffix = path.suffix.lower()
     if suffix == ".svg":
-        shape = _shape_from_rings(path, _closed_rings_svg(path))
+        shape = _shape_from_drawing(path, read_svg)
     elif suffix == ".dxf":
-        shape = _shape_from_rings(path, _closed_rings_dxf(path))
+        shape = _shape_from_drawing(path, read_dxf)
     elif suffix == ".json":
         shape = _shape_from_json(path)
     else:
