@@ -6,9 +6,9 @@ searched with and without the pruning tests (the speed-up, to the exact answer o
 limit: then the ratio is a lower bound); constructed exact pairs K = 2-5 through the whole pipeline
 (correspondence search included; K = 3 seed 11 and K = 4 seeds 6 and 12 among them, whose true intervals round
 unequally at 96 segments); two pairs whose second shape is warped (construct.warp_shape: no
-exact answer, the case of real drawings); the two naturalistic pairs of examples/shapes; classic polygon
-dissections written down by hand (polygon_pairs; --polygons runs only those).  Prints a markdown table and
-writes out/bench-approx.json.
+exact answer, the case of real drawings); an ellipse ↔ an egg (K = 3, 4: shapes alike); the two naturalistic
+pairs of examples/shapes; classic polygon dissections written down by hand (polygon_pairs; --polygons runs only
+those).  Prints a markdown table and writes out/bench-approx.json.
 Usage: bench_approx.py [--quick] [--polygons] [--workers N] [--natural-time S] [--polygon-time S]
 """
 import argparse
@@ -23,7 +23,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from host.dissect.approx.construct import exact_pair, mirror_shape, warp_shape  # noqa: E402
+from host.dissect.approx.construct import ellipse_and_egg, exact_pair, mirror_shape, warp_shape  # noqa: E402
 from host.dissect.approx.dissect import dissect  # noqa: E402
 from host.dissect.approx.shapes import read_shape  # noqa: E402
 from host.errors import JobFailed  # noqa: E402
@@ -148,6 +148,11 @@ def main():
             sa, sb, _ = exact_pair(3, seed)
             rows.append(run(f"constructed pair K=3 seed={seed}, second shape warped 4 % (no exact answer)",
                             [sa, warp_shape(sb, 0.04)], 3, time_limit=a.pipeline_time, workers=a.workers))
+        for K in (3, 4):
+            # smooth shapes alike: the first partitions are of few pairs, their trees end at once and partitions of
+            # more pairs are searched (dissect.CURVE_WIDER_SECONDS)
+            rows.append(run("ellipse ↔ egg (shapes alike, no exact answer)", ellipse_and_egg(), K,
+                            time_limit=a.pipeline_time, workers=a.workers))
     sa, sb, _ = exact_pair(2, 0)
     rows.append(run("constructed exact pair K=2 seed=0, second shape mirrored, --allow-flip", [sa, mirror_shape(sb)], 2,
                     time_limit=a.pipeline_time, workers=a.workers, allow_flip=True))

@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from host.dissect.approx.construct import exact_pair, mirror_shape
+from host.dissect.approx.construct import ellipse_and_egg, exact_pair, mirror_shape
 from host.dissect.approx.dissect import aligned_segments, dissect, interval_limits, polygon_feature
 from host.dissect.approx.shapes import straight_edged
 from host.errors import JobFailed
@@ -43,11 +43,12 @@ def _reproduced_exactly(shapes, K, **kw):
 
 
 def test_a_failed_search_says_what_it_met():
-    # exact_pair(3, 0) has no 2-piece answer: its one set of correspondences is searched to the end in under a second
+    # exact_pair(3, 0) has no 2-piece answer: its one set of correspondences (M = 5) is searched to the end in under a
+    # second, and then the one of the most pairs that two pieces allow (2K + 2 = 6)
     a, b, _ = exact_pair(3, 0)
     with pytest.raises(JobFailed) as e:
         dissect([a, b], 2, time_limit=15, seed=0, workers=1)
-    m = re.search(r"no 2-piece dissection found within the limits \(time limit 15 s\): (\d+) search nodes over 1 set "
+    m = re.search(r"no 2-piece dissection found within the limits \(time limit 15 s\): (\d+) search nodes over 2 sets "
                   r"of correspondences; no complete solution under the pruning threshold$", str(e.value))
     assert m and int(m.group(1)) > 0, str(e.value)
 
@@ -445,3 +446,27 @@ def test_partitions_that_use_their_first_look_up_are_screened_again(monkeypatch)
     st = doc["stats"]
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
     assert searched.count(str(st["correspondence_set"])) == 2  # its first look, then the search that found it
+
+
+def test_partition_room_for_pieces():
+    from host.dissect.approx.model import MAX_CHAIN, partition_can_make
+    cross = [((0, 0, 10), (1, 0, 10), 0.0, False), ((0, 10, 10), (1, 10, 10), 0.0, False),
+             ((0, 20, 10), (1, 20, 10), 0.0, False)]
+    # two pairs across the shapes hold at most 3 + 3 intervals: not two each for four pieces
+    assert not partition_can_make(cross[:2], 4, MAX_CHAIN) and partition_can_make(cross, 4, MAX_CHAIN)
+    assert partition_can_make(cross[:2], 3, MAX_CHAIN) and not partition_can_make(cross[:2], 3, MAX_CHAIN, min_pairs=3)
+    same = [((0, 0, 10), (0, 10, 10), 0.0, False), ((1, 0, 10), (1, 10, 10), 0.0, False)]
+    # a pair on one shape joins pieces in the other arrangement twice as often as in its own
+    assert partition_can_make(same, 3, MAX_CHAIN) and not partition_can_make(same[:1] * 2, 4, MAX_CHAIN)
+
+
+def test_shapes_alike_get_partitions_of_more_pairs_when_the_trees_end():
+    # the §5.1 ranking favours few pairs: an ellipse ↔ egg at K = 3 (64 segments) got only M = 2 partitions, whose
+    # trees ended in 0.1 s with no dissection (the old code failed in 4 s); partitions of more pairs are searched
+    # then: M = 3, 3.8°, IoU 0.94 in 17 s
+    doc = dissect(ellipse_and_egg(), 3, workers=2, time_limit=90, segments=64)
+    st = doc["stats"]
+    first = [s["M"] for s in st["search"] if s.get("partition") == 0]
+    assert first == [2] and st["connection_constraints"] > 2
+    assert len(doc["pieces"]) == 3 and min(st["iou"]) > 0.9 and st["max_angle_error_deg"] < 8
+    assert max(st["overlap_fraction"]) <= 0.02

@@ -209,6 +209,15 @@ def mirror_shape(shape):
     return dict(shape, outline=(np.asarray(shape["outline"], float) * [-1.0, 1.0])[::-1])
 
 
+def ellipse_and_egg(n=400):
+    """Two smooth shapes alike, with no exact dissection known (tests and the benchmark): an ellipse of 72 × 50 and
+    an egg of about the same area."""
+    t = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ell = np.c_[36 * np.cos(t), 25 * np.sin(t)]
+    egg = np.c_[30 * np.cos(t) * (1 + 0.15 * np.sin(t)), 38 * np.sin(t)]
+    return [{"name": name, "outline": o, "holes": []} for name, o in (("ellipse", ell), ("egg", egg))]
+
+
 def warp_shape(shape, amount):
     """The shape stretched by 1 ± amount along x and y and bent by a smooth wave of amount/2 of its
     radius: a pair (A, warp_shape(B)) of an exact pair has no exact dissection any more, but one

@@ -315,7 +315,7 @@ def _segment_lower_bounds(cands, n, pair_cost, h):
 
 
 def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.6, keep=8,
-                    node_limit=60000, min_pairs=1, pair_cost=0.05, max_partners=6, end_cost=0.025,
+                    node_limit=60000, usable=None, pair_cost=0.05, max_partners=6, end_cost=0.025,
                     max_angle=math.radians(15), polygon_ends_only=True, hinge_credit=0.0, distinct=True, deadline=None,
                     halvings=1):
     """Partitions of all shape boundaries into corresponding pairs minimising ΣQ̄ (eq. 2).
@@ -331,6 +331,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
     no corner (`loose_ends`) breaks the remaining ties towards partitions whose interval ends
     the shapes' corners determine; `hinge_credit` is taken off each hinge pair's cost (`is_hinge`);
     `halvings` as polygon_ends'.
+    `usable(pairs)`, when given, decides which complete partitions count (model.partition_can_make).
     The search stops at `deadline` (time.monotonic()) if it is given and passed first.
     Each origin finds the best partitions again: with `distinct` each is held once among the
     `keep` best, else every find takes a place (so a partition found from `keep` origins keeps out
@@ -438,7 +439,7 @@ def best_partitions(edges, lmin, lmax, h, max_pairs, allow_flip=False, cutoff=0.
             return
         starts = run_starts(origin0)
         if starts is None:
-            key = partition_key(pairs) if len(pairs) >= min_pairs else None
+            key = partition_key(pairs) if usable is None or usable(pairs) else None
             if key is not None and not (distinct and key in held):
                 # held once, the same partition does not crowd others out of `keep` (isosceles triangle ↔ 4 × 1,
                 # 200 000 nodes: 512 held, 183 of them different)

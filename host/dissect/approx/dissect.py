@@ -12,6 +12,7 @@ partitions screened by the near-exact pass for an exact answer before the paper'
 boundary resolution; the best connectivity is then re-optimised at `refine_factor` × that
 resolution (Fig. 13's low/high resolution geometry), warm-started from the low one.
 """
+import functools
 import itertools
 import math
 import multiprocessing as mp
@@ -185,6 +186,19 @@ POLYGON_SCREEN = 8  # × partitions: each ranking's partitions in the first scre
 # equilateral triangle ↔ 2 × √3/2 (K = 3, 60 s limit, 2 workers) had 22 s left after its first screen and no wider
 # search, and no dissection; at 10 s, exact in 40 s (the wider search's 21st partition)
 POLYGON_WIDER_SECONDS = 10.0
+# Shapes that are not polygons: where every partition's tree was searched to its end (its search ended before
+# ENDED_SHARE of its share of the time) without a dissection, and at least this much time is left, the §5.1 search
+# runs again for partitions of one pair more than any searched that leave room for K pieces
+# (model.partition_can_make), and so on up to 2K + 2 pairs.  Why: the ranking favours few pairs, and on shapes alike
+# (an ellipse ↔ an egg) its partitions were all of two pairs, whose trees ended at once (K = 3: 10 nodes in 0.1 s;
+# K = 4: none), leaving the rest of the time unused.  That first search keeps no such test: with it, constructed
+# pairs' searches took up to 1.3× as long (its bound tightens later) for the same partitions
+CURVE_WIDER_SECONDS = 5.0
+ENDED_SHARE = 0.8
+# nodes of each of those §5.1 searches: on the ellipse ↔ egg (K = 4) at least 4 and 5 pairs, the same partitions at
+# 4 pairs as with CURVE_PARTITION_NODES and at 5 ΣQ̄ + 0.3 M 1.958–1.996 against 1.946–1.958, in 7.9–8.6 s against
+# 21.8–26.2 s (one process)
+CURVE_WIDER_NODES = 20_000
 # each polygon partition's first look in the screen, seconds; the ones that use it up are screened again after all
 # had theirs.  The true partitions of the bench's polygons and of the triangle ↔ rectangle pairs outside it end
 # their near-exact pass within 0.3–1.1 s, while a wrong partition's tree may take up to the share's limit:
@@ -401,13 +415,18 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     # partitions the shapes' symmetries map onto each other are screened once
     turns, mirrors = rotation_shifts(edges_lo), mirror_centre(edges_lo)
 
+    def room_for(cap, min_pairs=0):
+        """The §5.1 searches' test of a partition: room for K pieces (model.partition_can_make) in at least
+        `min_pairs` pairs."""
+        return functools.partial(model.partition_can_make, K=K, cap=cap, min_pairs=min_pairs)
+
     def ranked_polygon_partitions(keep, node_limit, plain_partners, until, skip=()):
         """The polygon partitions of the two rankings, by pair counts and by hinges (HINGE_CREDIT, with
         POLYGON_PARTNERS partners), taken in turn (interleaved), one of each set of images under the shapes'
         symmetries (correspond.symmetric_key)."""
         jobs = [dict(edges=edges_lo, lmin=lo, lmax=hi, h=1.0, max_pairs=2 * K + 2, allow_flip=allow_flip, pair_cost=0.3,
                      keep=keep, node_limit=node_limit, max_partners=partners, hinge_credit=credit, deadline=until,
-                     halvings=halvings)
+                     halvings=halvings, usable=room_for(POLYGON_MAX_CHAIN if K == 2 else model.MAX_CHAIN))
                 for credit, partners in ((0.0, plain_partners), (HINGE_CREDIT, POLYGON_PARTNERS))]
         return interleaved(*_rankings(jobs, workers), skip=skip,
                            key=lambda pp: symmetric_key(pp, turns, counts, mirrors))
@@ -565,12 +584,39 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             if search(pi, now + (deadline - now) / (min(partitions, len(parts)) - pi), ("paper",)):
                 break
     else:
-        for pi in range(len(parts)):
-            now = time.monotonic()
-            if now > deadline:
-                break
-            if search(pi, now + (deadline - now) / (len(parts) - pi)):
-                break  # an exact dissection: no other set of correspondences can do better
+        def curve_round(order):
+            """Searches the partitions `order` (indices) in turn, each with an equal share of the time left, up to an
+            exact dissection (no other set of correspondences can do better); True when every tree was searched to
+            its end (none stopped by its share) without one."""
+            ended = True
+            for j, pi in enumerate(order):
+                now = time.monotonic()
+                if now > deadline:
+                    return False
+                until = now + (deadline - now) / (len(order) - j)
+                if search(pi, until):
+                    return False
+                ended = ended and time.monotonic() < now + ENDED_SHARE * (until - now)
+            return ended
+
+        ended = curve_round(range(len(parts)))
+        # Beyond the paper: where the trees of every partition were searched to their ends with no dissection and
+        # time is left, partitions of more pairs than any searched yet, one more at a time (CURVE_WIDER_SECONDS)
+        m = max((st["M"] for st in all_stats), default=0)
+        while (ended and not found and pair_parts is not None and correspondences is None and m < 2 * K + 2
+               and deadline - time.monotonic() >= CURVE_WIDER_SECONDS):
+            m += 1
+            more = snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, partitions, deadline, h,
+                                      room_for(model.MAX_CHAIN, m), CURVE_WIDER_NODES)
+            first = len(parts)
+            for _, _, pp, pos, h_pp, cnt in more:
+                pair_parts.append(pp)
+                positions.append(pos)
+                points.append([points_at(o, u) for o, u in zip(outlines, pos)])
+                hs.append(h_pp)
+                seg_counts.append(cnt)
+                parts.append(groups(pp, points[-1], h_pp))
+            ended = curve_round(range(first, len(parts)))
     if not found:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s){_what_was_met(all_stats)}")
     found.sort(key=lambda f: (f[0], f[1], f[2]))
@@ -638,21 +684,25 @@ def _what_was_met(all_stats):
             f" {tot['leaves']} solved by eq. 1 ({tot['rejected_overlap']} of them with overlapping pieces)")
 
 
-def snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, keep, deadline, h_unit):
+def snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, keep, deadline, h_unit, usable=None,
+                       node_limit=CURVE_PARTITION_NODES):
     """The §5.1 partitions at `segments` for outlines that are not polygons, interval ends moved off the sample grid
     (snap_ends) and ranked again: [(cost, snapped ΣQ̄, pairs, arc positions, h, samples per shape)], best first;
     cost = ΣQ̄ + 0.3 per pair, ΣQ̄ in units of h_unit (h differs between segment totals).
 
     Not distinct: a constructed pair's best partition is found from every origin and then searched alone, with all
     the time (distinct, exact_pair(5, 1)'s M = 7 partition would share it with three of M = 8 that split one of its
-    pairs); the naturalistic pairs' four are the same either way."""
+    pairs); the naturalistic pairs' four are the same either way.  `usable` as best_partitions'.
+    None at all once `deadline` has passed (its setting-up alone takes a second or two)."""
+    if time.monotonic() > deadline:
+        return []
     outlines = [s["outline"] for s in scaled]
     pts, h, _ = discretise(scaled, segments)
     counts = [len(p) for p in pts]
     lo, hi = interval_limits(counts, K, lmin, lmax, feature=polygon_feature(outlines, h, quarters=halvings == 2))
     pairs = best_partitions([edge_vectors(p) / h for p in pts], lo, hi, 1.0, max_pairs=2 * K + 2, allow_flip=allow_flip,
-                            keep=keep, node_limit=CURVE_PARTITION_NODES, pair_cost=0.3, polygon_ends_only=False,
-                            distinct=False, deadline=deadline)
+                            keep=keep, node_limit=node_limit, pair_cost=0.3, polygon_ends_only=False,
+                            distinct=False, deadline=deadline, usable=usable)
     grid = [arc_positions(o, p) for o, p in zip(outlines, pts)]
     out = []
     for pp in pairs:

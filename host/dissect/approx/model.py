@@ -226,12 +226,37 @@ def _join_room(problem, depth):
         for c in problem["order"][depth:]:
             members = cons[c]["members"]
             a = ivs[members[0]]["shape"]
-            same = ivs[members[1]]["shape"] == a
-            adj = max(0, (cap if (cap % 2 == 0) == same else cap - 1) - 1)
-            room[1 - a] += (adj + 1) // 2
-            room[a] += adj // 2
+            _, other, own = constraint_capacity(ivs[members[1]]["shape"] == a, cap)
+            room[1 - a] += other
+            room[a] += own
         cache[depth] = room
     return cache[depth]
+
+
+def constraint_capacity(same, cap):
+    """(intervals, adjacencies in the other shape's arrangement, adjacencies in its own shape's) at most for one
+    connection constraint of two shapes whose chain has at most `cap` intervals: an odd count for a pair across the
+    shapes (whose root's shape is its own), an even one for a pair on one shape (connectable)."""
+    n = cap if (cap % 2 == 0) == same else cap - 1
+    adj = max(0, n - 1)
+    return n, (adj + 1) // 2, adj // 2
+
+
+def partition_can_make(pairs, K, cap, min_pairs=0, interval_limit_factor=4):
+    """Whether a two-shape partition (correspond.py pairs) of at least `min_pairs` pairs leaves room for K pieces,
+    with chains of at most `cap` intervals: two intervals a piece (complete_ok) and K − 1 adjacencies in each
+    arrangement (connectable).
+
+    Why: the §5.1 search ranks by ΣQ̄ and pair count alone, and on shapes alike (an ellipse ↔ an egg, K = 4) its
+    best partitions were two long pairs, at most six intervals: every tree was empty."""
+    betas, room = 0, [0, 0]
+    for (sa, _, _), (sb, _, _), *_ in pairs:
+        n, other, own = constraint_capacity(sa == sb, cap)
+        betas += n
+        room[1 - sa] += other
+        room[sa] += own
+    M = len(pairs)
+    return M >= min_pairs and betas >= 2 * K and min(room) >= K - 1 and 2 * (K - 1) <= (interval_limit_factor - 1) * M
 
 
 def _piece_groups(node, alpha, K):
