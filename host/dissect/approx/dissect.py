@@ -456,19 +456,20 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if polygon_search:
             pair_parts, positions = pairs, [grid] * len(pairs)
         else:
-            ranked = snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, partitions, deadline, h)
-            if ranked and ranked[0][1] < EXACT_PARTITION:
-                alternatives = ()
-            # side by side on the workers: where no total has an exact partition each search runs to its node budget
-            # (exact_pair(3, 2) warped 4 %: 0.4–5.7 s each); taken in ALT_SEGMENTS' order, up to the first exact one
-            alts = _side_by_side(snapped_partitions, [(scaled, alt, K, lmin, lmax, halvings, allow_flip, partitions,
-                                                       deadline, h) for alt in alternatives], workers)
-            for more in alts:
+            # side by side on the workers, the first total's search with the others' (it alone decides whether they
+            # are needed, and meanwhile the second core was idle: ellipse ↔ egg, K = 4, 38.6 → 23.7 s before any
+            # tree): where no total has an exact partition each search runs to its node budget (exact_pair(3, 2)
+            # warped 4 %: 0.4–5.7 s each); taken in order, SEGMENTS and then ALT_SEGMENTS', up to the first exact one
+            totals = _side_by_side(snapped_partitions, [(scaled, n, K, lmin, lmax, halvings, allow_flip, partitions,
+                                                         deadline, h) for n in (segments, *alternatives)], workers)
+            ranked = next(totals)
+            while not (ranked and ranked[0][1] < EXACT_PARTITION):
+                more = next(totals, None)
+                if more is None:
+                    break
                 if more and (not ranked or more[0][0] < ranked[0][0] - ALT_GAIN):
                     ranked = sorted(more + ranked, key=lambda r: r[0])[:partitions]
-                if ranked and ranked[0][1] < EXACT_PARTITION:
-                    break
-            alts.close()  # the searches still running are stopped
+            totals.close()  # the searches still running are stopped
             pair_parts, positions, hs, seg_counts = ([r[i] for r in ranked] for i in range(2, 6))
     else:
         parts = best_group_partitions(edges_lo, lo, hi, 1.0, max_groups=2 * K + 2, keep=partitions,
