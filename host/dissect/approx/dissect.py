@@ -27,7 +27,7 @@ from host.dissect.approx.correspond import (best_group_partitions, best_partitio
                                             mirror_centre, partition_key, rotation_shifts, snap_ends,
                                             symmetric_key)
 from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
-from host.dissect.approx.search import EXACT, NEAR_SHARE, tree_search
+from host.dissect.approx.search import DEG15, EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
                                          grid_edges, perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
                                          shape_doc, subdivide_positions)
@@ -604,8 +604,9 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         # Beyond the paper: where the trees of every partition were searched to their ends with no dissection and
         # time is left, partitions of more pairs than any searched yet, one more at a time (CURVE_WIDER_SECONDS)
         m = max((st["M"] for st in all_stats), default=0)
-        while (ended and not found and pair_parts is not None and correspondences is None and m < 2 * K + 2
-               and deadline - time.monotonic() >= CURVE_WIDER_SECONDS):
+        # (a solution eq. 1 left above the paper's 15° does not count: ellipse ↔ egg, K = 3, found one at 170°)
+        while (ended and all(f[1] > DEG15 for f in found) and pair_parts is not None and correspondences is None
+               and m < 2 * K + 2 and deadline - time.monotonic() >= CURVE_WIDER_SECONDS):
             m += 1
             more = snapped_partitions(scaled, segments, K, lmin, lmax, halvings, allow_flip, partitions, deadline, h,
                                       room_for(model.MAX_CHAIN, m), CURVE_WIDER_NODES)
@@ -622,7 +623,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s){_what_was_met(all_stats)}")
     found.sort(key=lambda f: (f[0], f[1], f[2]))
     r = refine_factor
-    result = None
+    result = fallback = None
     for obj_lo, err_lo, pi, problem, sol in found:
         # the high resolution splits each search segment into r (Fig. 13's low/high resolution)
         pts_hi = [points_at(o, subdivide_positions(u, perimeter(o), r)) for o, u in zip(outlines, positions[pi])]
@@ -641,13 +642,27 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
         simple, rep = arrangement_report(pieces, arr, outlines)
         ok = simple and all(q["overlap_fraction"] <= 0.02 for q in rep) and min_width_ok(pieces, min_width)
-        cand = (err, obj, problem, node, pieces, arr, rep, pi)
+        cand = (err, obj, problem, node, pieces, arr, rep, pi, r)
         if ok:
             result = cand
             break
-        if result is None:
-            result = cand
-    err, obj, problem, node, pieces, arr, rep, pi = result
+        # the refinement can make a piece cross itself that was simple at the search's resolution (ellipse ↔ egg,
+        # K = 3, 96 segments: the one dissection found came out so, and was written out as it was): that geometry
+        # then, where its error is under the paper's 15° (eq. 1 may end far above the bound that let its leaf in)
+        pieces_lo, arr_lo = place(problem, node, T_lo, sol["x"], points[pi], hs[pi])
+        simple_lo, rep_lo = arrangement_report(pieces_lo, arr_lo, outlines)
+        tiles_lo = simple_lo and all(q["overlap_fraction"] <= 0.02 for q in rep_lo) and err_lo <= DEG15
+        cand_lo = (err_lo, obj_lo, problem, node, pieces_lo, arr_lo, rep_lo, pi, 1)
+        if tiles_lo and min_width_ok(pieces_lo, min_width):
+            result = cand_lo
+            break
+        if fallback is None and (simple and all(q["overlap_fraction"] <= 0.02 for q in rep) or tiles_lo):
+            fallback = cand if simple and all(q["overlap_fraction"] <= 0.02 for q in rep) else cand_lo  # too thin
+    result = result or fallback
+    if result is None:
+        raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): each of the "
+                        f"{len(found)} found had a piece that crosses itself or pieces that overlap at full resolution")
+    err, obj, problem, node, pieces, arr, rep, pi, r = result
     doc = {
         "format": FORMAT,
         "targets": [shape_doc(s) for s in scaled],
