@@ -138,6 +138,15 @@ def cleaned_polygon(poly):
     return out if out.is_valid else make_valid(poly)
 
 
+MAX_OVERLAP = 0.02  # of a target's area: the most the placed pieces of one arrangement may overlap
+
+
+def tiles(simple, report):
+    """Whether an arrangement_report is a tiling: every piece simple, no arrangement overlapping more than
+    MAX_OVERLAP."""
+    return simple and all(q["overlap_fraction"] <= MAX_OVERLAP for q in report)
+
+
 def arrangement_report(pieces, arrangements, target_outlines):
     """IoU with each target, overlap area fraction, and whether every piece is a simple polygon."""
     simple = all(Polygon(p["local"]).is_valid and Polygon(p["local"]).area > 0 for p in pieces)

@@ -22,7 +22,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 
 from host.dissect.approx import model, topology
-from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
+from host.dissect.approx.assemble import arrangement_report, min_width_ok, place, tiles
 from host.dissect.approx.correspond import (best_group_partitions, best_partitions, edge_vectors, groups_from_pairs,
                                             mirror_centre, partition_key, rotation_shifts, snap_ends,
                                             symmetric_key)
@@ -641,9 +641,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             err = float(np.max(np.abs(angles_of(T_hi, x))))
         pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
         simple, rep = arrangement_report(pieces, arr, outlines)
-        ok = simple and all(q["overlap_fraction"] <= 0.02 for q in rep) and min_width_ok(pieces, min_width)
         cand = (err, obj, problem, node, pieces, arr, rep, pi, r)
-        if ok:
+        if tiles(simple, rep) and min_width_ok(pieces, min_width):
             result = cand
             break
         # the refinement can make a piece cross itself that was simple at the search's resolution (ellipse ↔ egg,
@@ -651,13 +650,13 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         # then, where its error is under the paper's 15° (eq. 1 may end far above the bound that let its leaf in)
         pieces_lo, arr_lo = place(problem, node, T_lo, sol["x"], points[pi], hs[pi])
         simple_lo, rep_lo = arrangement_report(pieces_lo, arr_lo, outlines)
-        tiles_lo = simple_lo and all(q["overlap_fraction"] <= 0.02 for q in rep_lo) and err_lo <= DEG15
+        tiles_lo = tiles(simple_lo, rep_lo) and err_lo <= DEG15
         cand_lo = (err_lo, obj_lo, problem, node, pieces_lo, arr_lo, rep_lo, pi, 1)
         if tiles_lo and min_width_ok(pieces_lo, min_width):
             result = cand_lo
             break
-        if fallback is None and (simple and all(q["overlap_fraction"] <= 0.02 for q in rep) or tiles_lo):
-            fallback = cand if simple and all(q["overlap_fraction"] <= 0.02 for q in rep) else cand_lo  # too thin
+        if fallback is None and (tiles(simple, rep) or tiles_lo):
+            fallback = cand if tiles(simple, rep) else cand_lo  # a tiling with a piece too thin
     result = result or fallback
     if result is None:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): each of the "

@@ -37,7 +37,7 @@ import traceback
 import numpy as np
 
 from host.dissect.approx import model
-from host.dissect.approx.assemble import arrangement_report, place
+from host.dissect.approx.assemble import arrangement_report, place, tiles
 from host.dissect.approx.closure import closure_possible
 from host.dissect.approx.optimize import (build_terms, implausible_pieces, initial_x, interval_chord, orientation_angles_of,
                                           orientation_bound, orientation_bound_of, solve_geometry)
@@ -246,7 +246,7 @@ def evaluate_leaf(problem, node, stats, ctx, bound):
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5)
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
-    if not simple or any(r["overlap_fraction"] > 0.02 for r in rep):
+    if not tiles(simple, rep):
         stats["rejected_overlap"] += 1
         return None
     return {"err": err, "obj": obj, "node": node, "x": x, "iou_low": [r["iou"] for r in rep]}
