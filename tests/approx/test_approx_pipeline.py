@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from host.dissect.approx.construct import ellipse_and_egg, exact_pair, mirror_shape
+from host.dissect.approx.construct import ellipse_and_egg, exact_pair, mirror_shape, warp_shape
 from host.dissect.approx.dissect import aligned_segments, dissect, interval_limits, polygon_feature
 from host.dissect.approx.shapes import straight_edged
 from host.errors import JobFailed
@@ -51,6 +51,16 @@ def test_a_failed_search_says_what_it_met():
     m = re.search(r"no 2-piece dissection found within the limits \(time limit 15 s\): (\d+) search nodes over 2 sets "
                   r"of correspondences; no complete solution under the pruning threshold$", str(e.value))
     assert m and int(m.group(1)) > 0, str(e.value)
+
+
+def test_the_time_limit_bounds_the_refinement_too():
+    # no exact answer: the search takes its whole share, and the high-resolution refinement after it (1.9 s) used
+    # to run past the limit (16.9 s on 15 s)
+    a, b, _ = exact_pair(3, 0)
+    doc = dissect([a, warp_shape(b, 0.04)], 3, time_limit=15, seed=0, workers=1)
+    st = doc["stats"]
+    assert st["seconds"] <= 15.5, st["seconds"]
+    assert st["refine_factor"] in (1, 2) and min(st["iou"]) > 0.9, st
 
 
 @pytest.mark.slow

@@ -11,7 +11,7 @@ def register(subparsers):
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="kerf.approx-dissection/1 output")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes expanding the search tree")
-    p.add_argument("--time-limit", type=float, default=540.0, metavar="S", help="search time limit in seconds")
+    p.add_argument("--time-limit", type=float, default=540.0, metavar="S", help="time limit of the whole run in seconds (search and refinement)")
     p.add_argument("--allow-flip", action="store_true", help="pieces may be mirrored between arrangements")
     p.add_argument("--weights", metavar="W.json", help="kerf.approx-weights/1 salient regions for refinement (§7)")
     p.add_argument("--pieces-out", metavar="PIECES.json", help="also write the pieces as kerf.pieces/1")

@@ -26,7 +26,7 @@ from host.dissect.approx.assemble import arrangement_report, min_width_ok, place
 from host.dissect.approx.correspond import (best_group_partitions, best_partitions, edge_vectors, groups_from_pairs,
                                             mirror_centre, partition_key, rotation_shifts, snap_ends,
                                             symmetric_key)
-from host.dissect.approx.optimize import build_terms, initial_x, solve_geometry, _layout
+from host.dissect.approx.optimize import angles_of, build_terms, initial_x, solve_geometry, _layout
 from host.dissect.approx.search import DEG15, EXACT, NEAR_SHARE, tree_search
 from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positions, corner_indices, equalise_areas,
                                          grid_edges, perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
@@ -248,6 +248,13 @@ EXACT_PARTITION = 0.05  # snapped ΣQ̄ (units of h) under which a partition cou
 # correspondences at another resolution differ by a few hundredths (exact_pair(3, 0) with its second shape warped 4 %:
 # 1.772–1.790 h at the five totals), and searching each copy took 32.2 s instead of 9.1 s for 0.02 IoU
 ALT_GAIN = 0.1
+# of the time limit, kept from the search for the high-resolution refinement (§7), between REFINE_SECONDS' bounds and
+# at most half the limit: the limit bounds the whole run.  Before, the refinement ran after the search's whole limit
+# (ellipse ↔ egg, K = 4, 120 s: 129.4 s; exact_pair(3, 0) warped 4 %, 15 s: 16.9 s); it now stops at the limit, and a
+# solution whose refinement did not end is written at the search's resolution (refine_factor 1).  At 0.06 that K = 4
+# run ended at 120.0 s with its refinement cut (7.2 s were not enough), at 0.1 in 117.3 s refined
+REFINE_SHARE = 0.1
+REFINE_SECONDS = (3.0, 30.0)
 
 
 def quartered(runs):
@@ -396,7 +403,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     issue's item beyond the paper; model.py describes the groups that replace pairs)."""
     topology.warm_up()  # not on the search's clock
     t0 = time.monotonic()
-    deadline = t0 + time_limit
+    end = t0 + time_limit
+    deadline = end - min(max(REFINE_SHARE * time_limit, REFINE_SECONDS[0]), REFINE_SECONDS[1], time_limit / 2)  # the search's
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
     if len(shapes) < 2:
@@ -634,20 +642,25 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         T_hi = build_terms(problem, node, edges=edges_hi, scale=r, partial=False, weights=w_hi)
         x_hi = _high_res_x(T_lo, sol["x"], T_hi, r)
         x_hi[: _layout(T_hi)[1]] *= r  # in high-resolution units each edge is r× longer than E_lo / r · r
-        obj, err, x = solve_geometry(T_hi, x_hi, mode="max", max_eval=300, tol=1e-7)
-        if weights:
-            obj, _, x = solve_geometry(T_hi, x, mode="lsq", max_eval=300, tol=1e-8)
-            from host.dissect.approx.optimize import angles_of
+        refined = False
+        if end - time.monotonic() > 0:
+            obj, err, x = solve_geometry(T_hi, x_hi, mode="max", max_eval=300, tol=1e-7, max_time=end - time.monotonic())
+            refined = time.monotonic() < end  # else nlopt stopped at the limit, not at a solution
+        if refined and weights:
+            obj, _, x = solve_geometry(T_hi, x, mode="lsq", max_eval=300, tol=1e-8, max_time=end - time.monotonic())
+            refined = time.monotonic() < end
             err = float(np.max(np.abs(angles_of(T_hi, x))))
-        pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
-        simple, rep = arrangement_report(pieces, arr, outlines)
-        cand = (err, obj, problem, node, pieces, arr, rep, pi, r)
-        if tiles(simple, rep) and min_width_ok(pieces, min_width):
+        if refined:
+            pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
+            simple, rep = arrangement_report(pieces, arr, outlines)
+            cand = (err, obj, problem, node, pieces, arr, rep, pi, r)
+        if refined and tiles(simple, rep) and min_width_ok(pieces, min_width):
             result = cand
             break
         # the refinement can make a piece cross itself that was simple at the search's resolution (ellipse ↔ egg,
-        # K = 3, 96 segments: the one dissection found came out so, and was written out as it was): that geometry
-        # then, where its error is under the paper's 15° (eq. 1 may end far above the bound that let its leaf in)
+        # K = 3, 96 segments: the one dissection found came out so, and was written out as it was), or not end
+        # within the time limit: that geometry then, where its error is under the paper's 15° (eq. 1 may end far
+        # above the bound that let its leaf in)
         pieces_lo, arr_lo = place(problem, node, T_lo, sol["x"], points[pi], hs[pi])
         simple_lo, rep_lo = arrangement_report(pieces_lo, arr_lo, outlines)
         tiles_lo = tiles(simple_lo, rep_lo) and err_lo <= DEG15
@@ -655,8 +668,9 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if tiles_lo and min_width_ok(pieces_lo, min_width):
             result = cand_lo
             break
-        if fallback is None and (tiles(simple, rep) or tiles_lo):
-            fallback = cand if tiles(simple, rep) else cand_lo  # a tiling with a piece too thin
+        tiles_hi = refined and tiles(simple, rep)
+        if fallback is None and (tiles_hi or tiles_lo):
+            fallback = cand if tiles_hi else cand_lo  # a tiling with a piece too thin
     result = result or fallback
     if result is None:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): each of the "

@@ -160,14 +160,16 @@ def _unpack(x, T):
     return x[:iA].reshape(-1, 2), x[iA:iG], x[iG:it].reshape(-1, 2), x[it]
 
 
-def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, tol=1e-7, stop_below=None):
+def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, tol=1e-7, stop_below=None,
+                   max_time=None):
     """Solve eq. 1 (mode 'max', complete), eq. 1 with 4–5 (mode 'max' with gaps), or §7 (mode 'lsq').
 
     The max angular error is the epigraph variable t with constraints ±angle(b_i, t_i) ≤ t;
     each piece's edges (plus its potential intervals p̂) sum to zero; Σ|p̂| ≤ (S−S')·L_max.
     Analytic gradients throughout; nlopt SLSQP.  `stop_below`: stop as soon as the objective
     (≥ t) is below this value — enough for a pruning test, which only asks whether the
-    bound is below the threshold.  Returns (objective, max angle, x)."""
+    bound is below the threshold.  `max_time`: seconds, after which nlopt stops where it is.  Returns
+    (objective, max angle, x)."""
     iE, iA, iG, it, n = _layout(T)
     row, sign, mir, C, tgt, w = T["row"], T["sign"], T["mir"], T["C"], T["target"], T["w"]
     nt = len(row)
@@ -281,6 +283,8 @@ def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, t
     opt.set_maxeval(max_eval)
     if stop_below is not None:
         opt.set_stopval(stop_below)
+    if max_time is not None:
+        opt.set_maxtime(max(max_time, 1e-3))
     try:
         x = opt.optimize(x0)
     except (nlopt.RoundoffLimited, ValueError, RuntimeError):
