@@ -90,18 +90,38 @@ def test_a_pair_whose_true_intervals_round_unequally_gets_them_at_another_segmen
     # there; at 96 segments two true pairs cover 8 samples on one side and 9 on the other, and the best partition
     # is seven pairs 1.5 h from exact (0.92 h since snap_ends stretches the samples off one-sided corners; none in
     # 120 s); at 92 the true six pairs are exact after snapping
-    from host.dissect.approx.dissect import ALT_SEGMENTS, SEGMENTS, snapped_partitions
+    from host.dissect.approx.dissect import ALT_NEAR, ALT_SEGMENTS, SEGMENTS, snapped_partitions
     from host.dissect.approx.search import EXACT
 
     shapes = list(exact_pair(4, 6)[:2])
     scaled = equalise_areas(shapes)[0]
     at_96 = snapped_partitions(scaled, SEGMENTS, 4, None, None, 2, False, 4, math.inf, discretise(scaled, SEGMENTS)[1])
-    assert at_96[0][1] > 0.5  # snapped ΣQ̄, units of h
+    assert 0.5 < at_96[0][1] <= ALT_NEAR * len(at_96[0][2])  # snapped ΣQ̄, units of h: near exact, not exact
     doc = dissect(shapes, 4, seed=0, workers=1, time_limit=60)
     st = doc["stats"]
     assert min(st["iou"]) > 0.99 and st["max_angle_error_deg"] < 0.1
     assert sum(st["segments"]) in ALT_SEGMENTS
     assert st["objective"] < EXACT
+
+
+def test_other_segment_totals_are_not_searched_for_shapes_far_from_exact(monkeypatch):
+    # an ellipse ↔ an egg: snapped ΣQ̄ 0.65 h over two pairs at 96 segments, no other total gains anything, and the
+    # four searches had taken 4.4–11.3 s each (dog ↔ bone: 18–28 s) before any tree
+    from host.dissect.approx import dissect as dissect_module
+    from host.dissect.approx.construct import ellipse_and_egg
+
+    totals = []
+    first_search = dissect_module.snapped_partitions
+
+    def recorded(scaled, segments, *args, **kw):
+        if len(args) == 8:  # the first §5.1 search (a wider round's also passes `usable` and a node budget)
+            totals.append(segments)
+        return first_search(scaled, segments, *args, **kw)
+
+    monkeypatch.setattr(dissect_module, "snapped_partitions", recorded)
+    doc = dissect(ellipse_and_egg(), 2, seed=0, workers=1, time_limit=60)
+    assert totals == [dissect_module.SEGMENTS], totals
+    assert min(doc["stats"]["iou"]) > 0.9
 
 
 def test_six_piece_pair_gets_its_eight_pair_partition():

@@ -248,6 +248,12 @@ EXACT_PARTITION = 0.05  # snapped ΣQ̄ (units of h) under which a partition cou
 # correspondences at another resolution differ by a few hundredths (exact_pair(3, 0) with its second shape warped 4 %:
 # 1.772–1.790 h at the five totals), and searching each copy took 32.2 s instead of 9.1 s for 0.02 IoU
 ALT_GAIN = 0.1
+# the other totals are searched only where SEGMENTS' best partition is this close to exact (snapped Q̄ a pair, units
+# of h): the four constructed pairs they rescue had 0.07–0.15 there (exact_pair(3, 11) 1.07 h over 7 pairs), and
+# exact_pair(3, 0) and (3, 2) warped 4 % 0.06 and 0.10 (still searched); shapes with no corners 0.27–0.39 (dog ↔
+# bone 2.72 h over 10 pairs, apple ↔ snake 3.15 over 8, ellipse ↔ egg 0.65 over 2), where no other total had gained
+# ALT_GAIN, and the four searches had taken 75 s of the two cores (dog ↔ bone, K = 6: 18–28 s each) before any tree
+ALT_NEAR = 0.2
 # of the time limit, kept from the search for the high-resolution refinement (§7), between REFINE_SECONDS' bounds and
 # at most half the limit: the limit bounds the whole run.  Before, the refinement ran after the search's whole limit
 # (ellipse ↔ egg, K = 4, 120 s: 129.4 s; exact_pair(3, 0) warped 4 %, 15 s: 16.9 s); it now stops at the limit, and a
@@ -404,7 +410,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     topology.warm_up()  # not on the search's clock
     t0 = time.monotonic()
     end = t0 + time_limit
-    deadline = end - min(max(REFINE_SHARE * time_limit, REFINE_SECONDS[0]), REFINE_SECONDS[1], time_limit / 2)  # the search's
+    refine_seconds = min(max(REFINE_SHARE * time_limit, REFINE_SECONDS[0]), REFINE_SECONDS[1], time_limit / 2)
+    deadline = end - refine_seconds  # the search's
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
     if len(shapes) < 2:
@@ -467,11 +474,13 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             # side by side on the workers, the first total's search with the others' (it alone decides whether they
             # are needed, and meanwhile the second core was idle: ellipse ↔ egg, K = 4, 38.6 → 23.7 s before any
             # tree): where no total has an exact partition each search runs to its node budget (exact_pair(3, 2)
-            # warped 4 %: 0.4–5.7 s each); taken in order, SEGMENTS and then ALT_SEGMENTS', up to the first exact one
+            # warped 4 %: 0.4–5.7 s each); taken in order, SEGMENTS and then ALT_SEGMENTS', up to the first exact one,
+            # and only where SEGMENTS' best is near exact (ALT_NEAR)
             totals = _side_by_side(snapped_partitions, [(scaled, n, K, lmin, lmax, halvings, allow_flip, partitions,
                                                          deadline, h) for n in (segments, *alternatives)], workers)
             ranked = next(totals)
-            while not (ranked and ranked[0][1] < EXACT_PARTITION):
+            near = not ranked or ranked[0][1] <= ALT_NEAR * len(ranked[0][2])
+            while near and not (ranked and ranked[0][1] < EXACT_PARTITION):
                 more = next(totals, None)
                 if more is None:
                     break
@@ -492,6 +501,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
 
     if pair_parts is not None:
         parts = [groups(pp, pts, h_pp) for pp, pts, h_pp in zip(pair_parts, points, hs)]
+    if log:
+        log(f"§5.1: {len(parts)} sets of correspondences after {time.monotonic() - t0:.1f} s")
     if not parts:
         raise JobFailed("the shapes are too unlike: no partition of the boundaries into corresponding intervals "
                         "passes the similarity threshold (or --interval-min/--interval-max are too tight)")
