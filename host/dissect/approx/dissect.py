@@ -517,6 +517,10 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     def search(pi, until, passes=("near", "paper"), keep_stats=True):
         """tree_search on partition pi until `until`; True when it found an exact dissection."""
         now = time.monotonic()
+        if until >= deadline and not found:
+            # the last share, with nothing to refine yet: the refinement's time too (what it finds is written at
+            # the search's resolution where the limit leaves no time to refine)
+            until = end
         problem = problem_of(pi)
         sols, st = tree_search(problem, dict(ctx, deadline=until, points_low=points[pi], h=hs[pi]), workers=workers,
                                seed=seed, passes=passes)
