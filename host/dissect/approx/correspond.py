@@ -875,11 +875,21 @@ def snap_ends(outlines, positions, partition, h, reach=0.6, steps=13, sweeps=4):
     # ends of a pair would have to move together (exact_pair(3, 2): 0.10 h left, ends 0.16 h off)
     keys = sorted(touching)
     x0 = np.array([ends[s][i] for s, i in keys])
+    # a pair's cost depends on its four ends alone, and Powell's line searches mostly move one end: the costs are
+    # kept by their ends' values (dog ↔ bone at 96 segments: 40 s of the §5.1 search's 141 s in Powell before)
+    own = [[(iv[0], iv[1]) for iv in pr[:2]] + [(iv[0], (iv[1] + iv[2]) % n[iv[0]]) for iv in pr[:2]] for pr in partition]
+    known = {}
 
     def total(x):
         for (s, i), u in zip(keys, x):
             ends[s][i] = u
-        return sum(cost(pr) for pr in partition)
+        out = 0.0
+        for k, pr in enumerate(partition):
+            key = (k, *(ends[s][i] for s, i in own[k]))
+            if key not in known:
+                known[key] = cost(pr)
+            out += known[key]
+        return out
 
     f0 = total(x0)
     res = minimize(total, x0, method="Powell", bounds=[(grid[s][i] - reach * h, grid[s][i] + reach * h) for s, i in keys],
