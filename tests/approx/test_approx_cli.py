@@ -53,6 +53,19 @@ def test_fewer_than_two_pieces_is_usage_error(run_kerf, tmp_path):
     assert "--pieces" in r.stderr
 
 
+@pytest.mark.parametrize("flag, value", [("--time-limit", "0"), ("--time-limit", "nan"), ("--workers", "0"),
+                                         ("--segments", "-3"), ("--kerf", "-1"), ("--refine-factor", "0")])
+def test_bad_numbers_are_usage_errors(run_kerf, tmp_path, flag, value):
+    # before: --time-limit 0 ran and ended "the shapes are too unlike" (exit 1), nan ran a whole search
+    a = _shape(tmp_path / "a.json", SQUARE)
+    b = _shape(tmp_path / "b.json", BAR)
+    out = tmp_path / "o.json"
+    r = run_kerf("dissect", "approx", a, b, "--pieces", "2", "-o", out, flag, value)
+    assert r.returncode == 2
+    assert f"argument {flag}: expected a" in r.stderr.strip().splitlines()[-1]
+    assert not out.exists()
+
+
 def test_missing_and_unknown_files(run_kerf, tmp_path):
     b = _shape(tmp_path / "b.json", BAR)
     r = run_kerf("dissect", "approx", tmp_path / "nope.json", b, "--pieces", "2", "-o", tmp_path / "o.json")

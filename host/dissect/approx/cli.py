@@ -1,6 +1,8 @@
 """`kerf dissect approx A B [C …] --pieces K -o OUT.json`: approximate dissection (Duncan et al. 2017)."""
 import sys
 
+from host.argtypes import nonneg_float, positive_float, positive_int
+
 
 def register(subparsers):
     p = subparsers.add_parser("approx", help="approximate dissection of naturalistic shapes (Duncan et al.)",
@@ -10,21 +12,22 @@ def register(subparsers):
     p.add_argument("--pieces", "-k", type=int, required=True, metavar="K", help="number of pieces")
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="kerf.approx-dissection/1 output")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="processes expanding the search tree")
-    p.add_argument("--time-limit", type=float, default=540.0, metavar="S", help="time limit of the whole run in seconds (search and refinement)")
+    p.add_argument("--workers", type=positive_int, default=1, help="processes expanding the search tree")
+    p.add_argument("--time-limit", type=positive_float, default=540.0, metavar="S",
+                   help="time limit of the whole run in seconds (search and refinement)")
     p.add_argument("--allow-flip", action="store_true", help="pieces may be mirrored between arrangements")
     p.add_argument("--weights", metavar="W.json", help="kerf.approx-weights/1 salient regions for refinement (§7)")
     p.add_argument("--pieces-out", metavar="PIECES.json", help="also write the pieces as kerf.pieces/1")
-    p.add_argument("--kerf", type=float, default=0.2, metavar="MM",
+    p.add_argument("--kerf", type=nonneg_float, default=0.2, metavar="MM",
                    help="kerf width; no piece may have a sliver thinner than 3 kerf widths (default 0.2)")
-    p.add_argument("--segments", type=int, default=None,
+    p.add_argument("--segments", type=positive_int, default=None,
                    help="boundary segments (all shapes together) in the search; default 96 (curved outlines also try "
                         "88-104 when 96 gives no exact partition), or up to 128 to make straight-edged polygons' "
                         "edges whole numbers of segments")
-    p.add_argument("--refine-factor", type=int, default=2, help="final resolution as a multiple of the search's")
-    p.add_argument("--interval-min", type=int, default=None, metavar="SEG", help="minimum interval length (segments)")
-    p.add_argument("--interval-max", type=int, default=None, metavar="SEG", help="maximum interval length (segments)")
-    p.add_argument("--correspondence-sets", type=int, default=4, help="how many best partitions (eq. 2) to search")
+    p.add_argument("--refine-factor", type=positive_int, default=2, help="final resolution as a multiple of the search's")
+    p.add_argument("--interval-min", type=positive_int, default=None, metavar="SEG", help="minimum interval length (segments)")
+    p.add_argument("--interval-max", type=positive_int, default=None, metavar="SEG", help="maximum interval length (segments)")
+    p.add_argument("--correspondence-sets", type=positive_int, default=4, help="how many best partitions (eq. 2) to search")
     p.add_argument("--no-prune", action="store_true", help="disable the pruning tests (for measurement)")
     p.add_argument("--no-pictures", action="store_true", help="do not write the pictures")
     p.add_argument("--verbose", "-v", action="store_true")

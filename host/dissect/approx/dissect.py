@@ -414,6 +414,8 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     deadline = end - refine_seconds  # the search's
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
+    if not time_limit > 0:
+        raise InputError(None, "--time-limit", f"must be a positive number of seconds, got {time_limit:g}")
     if len(shapes) < 2:
         raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)

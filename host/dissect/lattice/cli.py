@@ -1,32 +1,12 @@
 """`kerf dissect lattice`: exact lattice dissection (Zhou & Wang 2012).
 
 Only argparse-level code at import time; the solver is imported inside `run`."""
-import argparse
 import math
 
+from host.argtypes import nonneg_float, positive_int
 from host.errors import InputError
 
 DEFAULT_MAX_CELLS = 20000
-
-
-def _positive_int(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
-
-
-def _nonneg_float(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text}")
-    return v
 
 
 def register(subparsers):
@@ -38,21 +18,21 @@ def register(subparsers):
     p.add_argument("figures", nargs="+", metavar="FIG", help="figure files (CONTRACTS §2), two or more")
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="labels document to write")
     p.add_argument("--lattice", choices=("square", "triangle", "cubic"), help="lattice (default: from the files)")
-    p.add_argument("--max-pieces", type=_positive_int, default=16, metavar="N",
+    p.add_argument("--max-pieces", type=positive_int, default=16, metavar="N",
                    help="give up (exit 1) when N pieces are not enough (default 16)")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes for the random exploration (default: all cores)")
-    p.add_argument("--time-limit", type=_nonneg_float, default=600.0, metavar="S",
+    p.add_argument("--time-limit", type=nonneg_float, default=600.0, metavar="S",
                    help="give up (exit 1) after S seconds (default 600)")
-    p.add_argument("--area-weight", type=_nonneg_float, default=1.0, metavar="W",
+    p.add_argument("--area-weight", type=nonneg_float, default=1.0, metavar="W",
                    help="weight of the area-balance term, multiplies λ = ½·0.8^(ℓ-1) (default 1; 0 disables)")
-    p.add_argument("--restarts", type=_positive_int, default=400, metavar="N", help="random tries per level (N, default 400)")
-    p.add_argument("--iterations", type=_positive_int, default=100, metavar="R",
+    p.add_argument("--restarts", type=positive_int, default=400, metavar="N", help="random tries per level (N, default 400)")
+    p.add_argument("--iterations", type=positive_int, default=100, metavar="R",
                    help="back-and-forth refinement iterations per try (R, default 100)")
-    p.add_argument("--keep", type=_positive_int, default=0, metavar="NB",
+    p.add_argument("--keep", type=positive_int, default=0, metavar="NB",
                    help="candidates kept per level (N_b, default 30; 60 on the cubic lattice)")
-    p.add_argument("--max-cells", type=_positive_int, default=DEFAULT_MAX_CELLS, metavar="N",
+    p.add_argument("--max-cells", type=positive_int, default=DEFAULT_MAX_CELLS, metavar="N",
                    help=f"largest figure accepted, in lattice elements (default {DEFAULT_MAX_CELLS})")
     p.add_argument("--pieces-out", metavar="FILE", help="also write the pieces as kerf.pieces/1 (needs --cell-size)")
     p.add_argument("--cell-size", type=float, metavar="MM",
