@@ -5,11 +5,13 @@ machine profile and material, the cell (simulated unless a port is given) and th
 Relative paths in a recipe are relative to the recipe file. The outputs of CONTRACTS §8
 are written into OUTDIR; a recipe with bad input writes nothing.
 """
+import argparse
 import json
 import sys
 import tomllib
 from pathlib import Path
 
+from host.argtypes import nonneg_float, positive_float, positive_int
 from host.errors import InputError, JobFailed, KerfError, MachineFault
 from host.fileio import atomic_dir
 
@@ -99,26 +101,38 @@ def read_recipe(path):
     return doc
 
 
+def _checked(d, key, kind, recipe_path):
+    """d[key] as the command line's type `kind` would read it, else an InputError naming the recipe and the key
+    (not the usage text of the command the recipe runs)."""
+    try:
+        return kind(str(d[key]))
+    except argparse.ArgumentTypeError as e:
+        raise InputError(recipe_path, f"[dissect] {key}", str(e)) from None
+
+
 def dissect_argv(d, recipe_path, out, seed):
     """The `kerf` command line of the recipe's [dissect] table (paths already resolved)."""
     method = d.get("method")
     common = ["--seed", str(d.get("seed", seed))]
     if "workers" in d:
-        common += ["--workers", str(d["workers"])]
+        common += ["--workers", str(_checked(d, "workers", positive_int, recipe_path))]
     if "time_limit_s" in d:
-        common += ["--time-limit", str(d["time_limit_s"])]
+        limit = _checked(d, "time_limit_s", positive_float if method == "approx" else nonneg_float, recipe_path)
+        common += ["--time-limit", str(limit)]
     if method == "lattice":
         if not d.get("figures") or "cell_size_mm" not in d:
             raise InputError(recipe_path, "[dissect]", "method lattice needs figures = [...] and cell_size_mm")
         argv = ["dissect", "lattice", *d["figures"], "-o", str(out / "dissection.json"),
-                "--pieces-out", str(out / "pieces.json"), "--cell-size", str(d["cell_size_mm"]), *common]
+                "--pieces-out", str(out / "pieces.json"),
+                "--cell-size", str(_checked(d, "cell_size_mm", positive_float, recipe_path)), *common]
         if "max_pieces" in d:
-            argv += ["--max-pieces", str(d["max_pieces"])]
+            argv += ["--max-pieces", str(_checked(d, "max_pieces", positive_int, recipe_path))]
         return argv, out / "pieces.json"
     if method == "approx":
         if not d.get("shapes") or "pieces" not in d:
             raise InputError(recipe_path, "[dissect]", "method approx needs shapes = [...] and pieces = K")
-        return (["dissect", "approx", *d["shapes"], "--pieces", str(d["pieces"]), "-o", str(out / "dissection.json"),
+        pieces = _checked(d, "pieces", positive_int, recipe_path)
+        return (["dissect", "approx", *d["shapes"], "--pieces", str(pieces), "-o", str(out / "dissection.json"),
                  "--pieces-out", str(out / "pieces.json"), *common], out / "pieces.json")
     if method == "planar":
         if not d.get("design"):

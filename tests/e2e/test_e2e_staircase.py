@@ -75,3 +75,19 @@ def test_bad_recipe_exits_2_and_writes_nothing(tmp_path, run_kerf):
     bad.write_text('[pieces]\nfile = "x.json"\n[cut]\nspeed = 3\n')
     r = run_kerf("run", bad, "-o", out)
     assert r.returncode == 2 and "speed" in r.stderr and not out.exists()
+
+
+@pytest.mark.parametrize("line, key", [("time_limit_s = -5", "time_limit_s"), ('workers = "two"', "workers"),
+                                       ("cell_size_mm = 0", "cell_size_mm")])
+def test_bad_dissect_number_names_the_recipe_and_key(tmp_path, run_kerf, line, key):
+    # before: the usage text of `kerf dissect lattice` (nine lines, neither the recipe nor its key named)
+    figures = [str(REPO / "examples" / "lattice" / f) for f in ("staircase-9x4.txt", "staircase-6x6.txt")]
+    table = {"time_limit_s": "time_limit_s = 60", "workers": "workers = 1", "cell_size_mm": "cell_size_mm = 10"}
+    rows = [line if k == key else v for k, v in table.items()]
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[dissect]\nmethod = "lattice"\nfigures = ' + json.dumps(figures) + "\n" + "\n".join(rows) + "\n")
+    out = tmp_path / "out"
+    r = run_kerf("run", bad, "-o", out)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "bad.toml" in r.stderr and f"[dissect] {key}" in r.stderr, r.stderr
+    assert not out.exists()
