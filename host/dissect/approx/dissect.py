@@ -647,9 +647,15 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     if not found:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s){_what_was_met(all_stats)}")
     found.sort(key=lambda f: (f[0], f[1], f[2]))
+    # eq. 1 can end a leaf far above the bound that let it in (ellipse ↔ egg, K = 3: 170.1°): above the paper's 15°
+    # a solution is no answer, refined or not
+    under = [f for f in found if f[1] <= DEG15]
+    if not under:
+        raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): eq. 1 left "
+                        f"each of the {len(found)} found above 15° (the best {math.degrees(min(f[1] for f in found)):.1f}°)")
     r = refine_factor
     result = fallback = None
-    for obj_lo, err_lo, pi, problem, sol in found:
+    for obj_lo, err_lo, pi, problem, sol in under:
         # the high resolution splits each search segment into r (Fig. 13's low/high resolution)
         pts_hi = [points_at(o, subdivide_positions(u, perimeter(o), r)) for o, u in zip(outlines, positions[pi])]
         edges_hi = [edge_vectors(p) / hs[pi] * r for p in pts_hi]  # normalised to the high-resolution segment length
@@ -676,11 +682,10 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             break
         # the refinement can make a piece cross itself that was simple at the search's resolution (ellipse ↔ egg,
         # K = 3, 96 segments: the one dissection found came out so, and was written out as it was), or not end
-        # within the time limit: that geometry then, where its error is under the paper's 15° (eq. 1 may end far
-        # above the bound that let its leaf in)
+        # within the time limit: that geometry then
         pieces_lo, arr_lo = place(problem, node, T_lo, sol["x"], points[pi], hs[pi])
         simple_lo, rep_lo = arrangement_report(pieces_lo, arr_lo, outlines)
-        tiles_lo = tiles(simple_lo, rep_lo) and err_lo <= DEG15
+        tiles_lo = tiles(simple_lo, rep_lo)
         cand_lo = (err_lo, obj_lo, problem, node, pieces_lo, arr_lo, rep_lo, pi, 1)
         if tiles_lo and min_width_ok(pieces_lo, min_width):
             result = cand_lo
@@ -691,7 +696,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     result = result or fallback
     if result is None:
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): each of the "
-                        f"{len(found)} found had a piece that crosses itself or pieces that overlap at full resolution")
+                        f"{len(under)} found had a piece that crosses itself or pieces that overlap at full resolution")
     err, obj, problem, node, pieces, arr, rep, pi, r = result
     doc = {
         "format": FORMAT,
