@@ -16,7 +16,7 @@ The surviving frontier is expanded best bound first; an exact answer
 (objective under EXACT) ends every worker's search.  Complete solutions are screened (eq. 3, the shape test) as the
 expansion meets them and wait in one queue per worker, best eq. 3 bound first, for eq. 1
 (LeafQueue), and eq. 1 runs only on leaves whose starting geometry already covers the targets
-(START_IOU); a worker stops expanding at 85 % of its time to solve the best of them.  At 3M/4
+(START_IOU); a worker with leaves queued stops expanding at 85 % of its time to solve the best of them.  At 3M/4
 (and at M/2 when the frontier was cut above it) a worker stops running the full-geometry test
 where it has stopped pruning, and samples it from then on (NlpPolicy).  The threshold is
 min(15°, 1.5·τ_min), τ_min the best max angular error so far (kept per worker, so the result
@@ -382,8 +382,13 @@ def expand(problem, nodes, ctx):
             seen.add(key)
         queue.push(screen_leaf(problem, leaf, thr(), stats, ctx), leaf)
 
+    def expand_end():
+        # with no leaf waiting for eq. 1 the drain's share is the expansion's too (the naturalistic pairs' queues
+        # stay empty: every complete solution fails the shape test, and 15 % of each share went unused)
+        return expand_until if queue.heap else deadline
+
     def stopped():
-        return time.monotonic() > expand_until or stats["nodes"] > ctx["node_limit"] or exact_found()
+        return time.monotonic() > expand_end() or stats["nodes"] > ctx["node_limit"] or exact_found()
 
     def dfs(n, budget=None):
         if stopped():
@@ -399,13 +404,13 @@ def expand(problem, nodes, ctx):
                 drain()
             return
         if ctx["prune"] and n["depth"] == d2 and d2 > ctx["d1"]:
-            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_until, thr(), stats, order, ctx["closure"])
+            leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_end(), thr(), stats, order, ctx["closure"])
             if not leaves:
                 return
             if prune_test(problem, n, thr(), stats, policy) is None:
                 return
             for leaf in leaves:
-                if time.monotonic() > expand_until:
+                if time.monotonic() > expand_end():
                     return
                 push(leaf)
             drain()
