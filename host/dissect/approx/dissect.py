@@ -409,13 +409,13 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     issue's item beyond the paper; model.py describes the groups that replace pairs)."""
     topology.warm_up()  # not on the search's clock
     t0 = time.monotonic()
-    end = t0 + time_limit
-    refine_seconds = min(max(REFINE_SHARE * time_limit, REFINE_SECONDS[0]), REFINE_SECONDS[1], time_limit / 2)
-    deadline = end - refine_seconds  # the search's
     if K < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {K}")
     if not time_limit > 0:
         raise InputError(None, "--time-limit", f"must be a positive number of seconds, got {time_limit:g}")
+    end = t0 + time_limit
+    refine_seconds = min(max(REFINE_SHARE * time_limit, REFINE_SECONDS[0]), REFINE_SECONDS[1], time_limit / 2)
+    deadline = end - refine_seconds  # the search's
     if len(shapes) < 2:
         raise InputError(None, "SHAPE", f"at least two shapes are needed, got {len(shapes)}")
     scaled, was_scaled = equalise_areas(shapes)
@@ -673,11 +673,13 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
             obj, _, x = solve_geometry(T_hi, x, mode="lsq", max_eval=300, tol=1e-8, max_time=end - time.monotonic())
             refined = time.monotonic() < end
             err = float(np.max(np.abs(angles_of(T_hi, x))))
+        tiles_hi = False
         if refined:
             pieces, arr = place(problem, node, T_hi, x, pts_hi, hs[pi] / r)
             simple, rep = arrangement_report(pieces, arr, outlines)
             cand = (err, obj, problem, node, pieces, arr, rep, pi, r)
-        if refined and tiles(simple, rep) and min_width_ok(pieces, min_width):
+            tiles_hi = tiles(simple, rep)
+        if tiles_hi and min_width_ok(pieces, min_width):
             result = cand
             break
         # the refinement can make a piece cross itself that was simple at the search's resolution (ellipse ↔ egg,
@@ -690,7 +692,6 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
         if tiles_lo and min_width_ok(pieces_lo, min_width):
             result = cand_lo
             break
-        tiles_hi = refined and tiles(simple, rep)
         if fallback is None and (tiles_hi or tiles_lo):
             fallback = cand if tiles_hi else cand_lo  # a tiling with a piece too thin
     result = result or fallback

@@ -168,7 +168,7 @@ def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, t
     each piece's edges (plus its potential intervals p̂) sum to zero; Σ|p̂| ≤ (S−S')·L_max.
     Analytic gradients throughout; nlopt SLSQP.  `stop_below`: stop as soon as the objective
     (≥ t) is below this value — enough for a pruning test, which only asks whether the
-    bound is below the threshold.  `max_time`: seconds, after which nlopt stops where it is.  Returns
+    bound is below the threshold.  `max_time`: seconds (None or inf: no limit), after which nlopt stops where it is.  Returns
     (objective, max angle, x)."""
     iE, iA, iG, it, n = _layout(T)
     row, sign, mir, C, tgt, w = T["row"], T["sign"], T["mir"], T["C"], T["target"], T["w"]
@@ -283,7 +283,7 @@ def solve_geometry(T, x0=None, mode="max", S_left=0, L_max=None, max_eval=400, t
     opt.set_maxeval(max_eval)
     if stop_below is not None:
         opt.set_stopval(stop_below)
-    if max_time is not None:
+    if max_time is not None and math.isfinite(max_time):
         opt.set_maxtime(max(max_time, 1e-3))
     try:
         x = opt.optimize(x0)

@@ -243,9 +243,9 @@ def evaluate_leaf(problem, node, stats, ctx, bound):
         stats["rejected_start"] += 1
         return None
     stats["leaves"] += 1
-    left = ctx.get("deadline", math.inf) - time.monotonic()  # a solve begun just before the deadline ends at it
+    # a solve begun just before the deadline ends at it
     obj, err, x = solve_geometry(T, x0, mode="max", max_eval=120, tol=1e-5,
-                                 max_time=left if math.isfinite(left) else None)
+                                 max_time=ctx.get("deadline", math.inf) - time.monotonic())
     pieces, arr = place(problem, node, T, x, ctx["points_low"], ctx["h"])
     simple, rep = arrangement_report(pieces, arr, ctx["outlines"])
     if not tiles(simple, rep):
