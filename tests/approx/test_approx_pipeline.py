@@ -484,3 +484,39 @@ def test_shapes_alike_get_partitions_of_more_pairs_when_the_trees_end():
     from shapely.geometry import Polygon
     assert all(Polygon(p["outline"]).is_valid for p in doc["pieces"])  # none crosses itself
 
+
+
+def test_a_solution_eq_1_leaves_above_the_gate_is_not_written(monkeypatch):
+    # the gate is the paper's 15°; no fast case has eq. 1 end a leaf above it (ellipse ↔ egg K = 3 once did, at
+    # 170°, in 80 s), so the gate is lowered below the exact answer's error instead: nothing may be written then
+    import host.dissect.approx.dissect as D
+
+    a, b, _ = exact_pair(2, seed=1)
+    monkeypatch.setattr(D, "DEG15", 0.0)
+    with pytest.raises(JobFailed) as e:
+        dissect([a, b], 2, segments=64, partitions=2, time_limit=10, seed=0, workers=1)
+    m = re.search(r"eq\. 1 left each of the (\d+) found above 0° \(the best (\d+\.\d)°\)$", str(e.value))
+    assert m and int(m.group(1)) >= 1 and float(m.group(2)) < 1.0, str(e.value)
+
+
+def test_a_refinement_that_does_not_tile_writes_the_search_resolution_geometry(monkeypatch):
+    # Named fake: the refined geometry is reported as not tiling (a piece crossing itself at full resolution:
+    # ellipse ↔ egg K = 3 at 96 segments once came out so, and no fast case does).  The dissection is then
+    # written as the search left it, at refine factor 1, with its own IoU and sample count
+    import host.dissect.approx.dissect as D
+
+    real, calls = D.tiles, []
+
+    def first_refusal(simple, report):
+        calls.append(simple)
+        return False if len(calls) == 1 else real(simple, report)
+
+    a, b, _ = exact_pair(2, seed=1)
+    refined = dissect([a, b], 2, segments=64, partitions=2, time_limit=120, seed=0, workers=1)
+    monkeypatch.setattr(D, "tiles", first_refusal)
+    doc = dissect([a, b], 2, segments=64, partitions=2, time_limit=120, seed=0, workers=1)
+    st = doc["stats"]
+    assert len(calls) == 2 and refined["stats"]["refine_factor"] == 2 and st["refine_factor"] == 1
+    assert all(v >= 0.97 for v in st["iou"]) and st["iou"] != refined["stats"]["iou"], (st["iou"], refined["stats"]["iou"])
+    vertices = lambda d: sum(len(p["outline"]) for p in d["pieces"])  # noqa: E731
+    assert vertices(doc) < vertices(refined), (vertices(doc), vertices(refined))

@@ -651,8 +651,9 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     # a solution is no answer, refined or not
     under = [f for f in found if f[1] <= DEG15]
     if not under:
+        best = math.degrees(min(f[1] for f in found))
         raise JobFailed(f"no {K}-piece dissection found within the limits (time limit {time_limit:g} s): eq. 1 left "
-                        f"each of the {len(found)} found above 15° (the best {math.degrees(min(f[1] for f in found)):.1f}°)")
+                        f"each of the {len(found)} found above {math.degrees(DEG15):g}° (the best {best:.1f}°)")
     r = refine_factor
     result = fallback = None
     for obj_lo, err_lo, pi, problem, sol in under:
