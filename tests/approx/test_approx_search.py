@@ -564,3 +564,20 @@ def test_pinched_and_unjoinable_nodes_are_not_generated_and_have_no_valid_leaf(m
                 continue
             stack.extend(model.children(big, m))
     assert leaves >= 10
+
+
+def test_the_full_geometry_test_stops_at_the_deadline(tree):
+    # a node the NLP of eq. 4–5 could not decide by the deadline is kept (inf, as untested), not pruned; with time
+    # it is decided (a bound, or None)
+    import time
+
+    from host.dissect.approx.search import _new_stats, prune_test
+
+    problem, nodes = tree
+    partial = [n for n in nodes if 0 < n["depth"] < problem["M"]]
+    stats = _new_stats()
+    decided = [prune_test(problem, n, math.radians(15), stats) for n in partial]
+    assert stats["nlp"] == len(partial) and all(b is None or math.isfinite(b) for b in decided)
+    late = [prune_test(problem, n, math.radians(15), _new_stats(), deadline=time.monotonic()) for n in partial]
+    reached = [b for b, d in zip(late, decided) if d is not None or b is not None]  # not pruned by eq. 3 alone
+    assert len(reached) > len(partial) // 2 and all(b == math.inf for b in reached), late

@@ -181,10 +181,12 @@ class NlpPolicy:
         c[1] += int(pruned)
 
 
-def prune_test(problem, node, thr, stats, policy=None):
+def prune_test(problem, node, thr, stats, policy=None, deadline=math.inf):
     """The node's bound (eq. 4–5 objective) when it survives both pruning tests (bounds below thr), else None.
 
-    With a `policy` that declines the full-geometry test, the eq. 3 bound is returned instead."""
+    With a `policy` that declines the full-geometry test, the eq. 3 bound is returned instead.  The full-geometry
+    test stops at `deadline` (it took up to 3 s on dog ↔ bone nodes and ran that far past the time limit); a node it
+    could not decide by then is not pruned: inf, as _bound_share's untested nodes."""
     T = build_terms(problem, node, partial=True)
     stats["mip"] += 1
     lb, angles, thE = orientation_bound(T, above=thr)
@@ -197,7 +199,10 @@ def prune_test(problem, node, thr, stats, policy=None):
     stats["nlp"] += 1
     x0 = initial_x(T, angles=angles, directions=thE)
     obj, err, _ = solve_geometry(T, x0, mode="max", S_left=problem["S"] - len(node["betas"]),
-                               L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr)
+                               L_max=l_max_bound(problem), max_eval=PRUNE_EVALS, tol=1e-5, stop_below=thr,
+                               max_time=max(deadline - time.monotonic(), 1e-3))
+    if time.monotonic() >= deadline:
+        return math.inf
     pruned = err > thr + 1e-6
     if policy is not None:
         policy.tested(node["depth"], pruned)
@@ -409,7 +414,7 @@ def expand(problem, nodes, ctx):
             leaves = _leaves_under(problem, n, ctx["leaf_limit"], expand_end(), thr(), stats, order, ctx["closure"])
             if not leaves:
                 return
-            if prune_test(problem, n, thr(), stats, policy) is None:
+            if prune_test(problem, n, thr(), stats, policy, deadline) is None:
                 return
             for leaf in leaves:
                 if time.monotonic() > expand_end():
@@ -419,7 +424,7 @@ def expand(problem, nodes, ctx):
             return
         if ctx["prune"] and n["depth"] == ctx["d1"] > ctx["front_depth"]:
             # the frontier stopped above M/2 (too many nodes): the M/2 tests happen here instead
-            if prune_test(problem, n, thr(), stats, policy) is None:
+            if prune_test(problem, n, thr(), stats, policy, deadline) is None:
                 return
         elif ctx["prune"] and ctx["front_depth"] < n["depth"] < ctx["d1"]:
             # between a cut frontier and M/2, eq. 3 alone, as frontier() filters those levels: its bound
@@ -640,5 +645,6 @@ def _bound_share(args):
     workers, not in the parent, so that every core prunes the frontier."""
     problem, nodes, deadline, cap, nlp = args
     stats = _new_stats()
-    out = [prune_test(problem, n, cap, stats, None if nlp else NlpOff()) if time.monotonic() <= deadline else math.inf for n in nodes]
+    out = [prune_test(problem, n, cap, stats, None if nlp else NlpOff(), deadline) if time.monotonic() <= deadline
+           else math.inf for n in nodes]
     return out, stats
