@@ -33,7 +33,7 @@ def sheet_files(out_nc, k):
     return nc, nc.with_name(stem + ".job.json")
 
 
-def _sheet_override(sheet):
+def sheet_override(sheet):
     if sheet is None:
         return {}
     allowed = {"width", "height", "thickness", "origin", "material"}
@@ -134,7 +134,7 @@ def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, mater
     With several sheets, sheet k (k >= 2) goes to JOB-sheetK.nc / JOB-sheetK.job.json.
     Returns the job document of the first sheet, with `sheets` listing every sheet's files."""
     ov = {**(overrides or {})}
-    for table, values in _sheet_override(sheet).items():
+    for table, values in sheet_override(sheet).items():
         ov.setdefault(table, {}).update(values)
     prof = resolve_profile(profile, material=material, overrides=ov)
     check_sheet_on_bed(prof)

@@ -12,6 +12,7 @@ A power loss kills the firmware and starts it again with the same non-volatile s
 each power-on is appended to the one before it, shifted to follow on in time, with one row of
 state `Off` and power 0 at the moment the power went.
 """
+import argparse
 import shutil
 import signal
 import socket
@@ -21,7 +22,8 @@ import threading
 import time
 from pathlib import Path
 
-from host.errors import MachineFault
+from host.argtypes import sim_speed
+from host.errors import InputError, MachineFault
 from hil_sim.cellio import CellIOServer, CellSignals
 from hil_sim.firmware import find_firmware
 from hil_sim.relay import PtyRelay
@@ -136,7 +138,10 @@ class SimCell:
     def __init__(self, trace=None, speed="max", scenario=None, seed=0, nvs=None, cell_io=True,
                  baud=115200, modbus_rtu=False, firmware=None, probe_plate_z=None, line_latency_ms=0.0):
         self.trace_path = Path(trace) if trace else None
-        self.speed = str(speed)
+        try:
+            self.speed = sim_speed(str(speed))
+        except argparse.ArgumentTypeError as e:
+            raise InputError(None, "speed", str(e)) from None
         self.scenario = load_scenario(scenario)
         self.seed = self.scenario["seed"] if self.scenario["seed"] is not None else int(seed)
         self._nvs = Path(nvs) if nvs else None
@@ -147,6 +152,7 @@ class SimCell:
         self.probe_plate_z = probe_plate_z  # a probe plate on the bed: the probe closes at tool Z <= this
         self.line_latency_ms = float(line_latency_ms)  # an emulated USB-serial adapter (hil_sim.relay)
         self.port = self.modbus_rtu = self.cell_io = None
+        self.control = self.clock = None  # the firmware's control channel and trace clock, once it has started
         self.signals = CellSignals()
         self.events = []          # (simulated time, what happened) — the cell's log of the scenario
         self._proc = None
@@ -223,21 +229,23 @@ class SimCell:
         proc, self._proc = self._proc, None
         if proc is None:
             return
-        if hard:
+        if hard or self.control is None:  # no control channel: the first start failed
             self.relay.detach()
             proc.kill()
         else:
             _finish(proc, self.control)
             self.relay.detach()
-        self.control.close()
+        if self.control is not None:
+            self.control.close()
         proc.wait()
         for f in (proc.stdin, proc.stdout, proc.stderr):
             try:
                 f.close()
             except OSError:
                 pass
-        self.clock.poll()
-        self.clock.close()
+        if self.clock is not None:
+            self.clock.poll()
+            self.clock.close()
 
     def _shutdown(self):
         self._stop.set()

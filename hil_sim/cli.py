@@ -1,17 +1,5 @@
 """`kerf sim`: start the simulated cell (CONTRACTS §1), or photograph a cut sheet with --capture."""
-import argparse
-
-
-def _speed(text):
-    if text == "max":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'max'") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError("must be positive")
-    return text
+from host.argtypes import sim_speed
 
 
 def register(subparsers):
@@ -26,7 +14,7 @@ def register(subparsers):
                      help="create a pseudo-terminal; print 'port: /dev/pts/N', 'modbus-rtu: /dev/pts/M' and "
                      "'cell-io: 127.0.0.1:PORT', then serve until SIGINT/SIGTERM")
     p.add_argument("--trace", help="write the plant trace (CONTRACTS §6) to this file; with --capture, the trace to read")
-    p.add_argument("--speed", type=_speed, default="max", help="simulated time runs X times real time, or 'max' (default)")
+    p.add_argument("--speed", type=sim_speed, default="max", help="simulated time runs X times real time, or 'max' (default)")
     p.add_argument("--scenario", help="fault scenario (TOML, see hil_sim/scenario.py)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--nvs", help="the controller's non-volatile store file (kept across runs)")

@@ -13,6 +13,16 @@ def positive_int(text):
     return v
 
 
+def nonneg_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {v}")
+    return v
+
+
 def _finite(text):
     try:
         v = float(text)
@@ -35,3 +45,15 @@ def positive_float(text):
     if v <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return v
+
+
+def sim_speed(text):
+    """The simulated cell's speed: 'max' or a positive factor of real time (kept as text: the sim port reads it)."""
+    if text != "max":
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"expected a positive number or 'max', got {text!r}")
+    return text

@@ -7,11 +7,12 @@ are written into OUTDIR; a recipe with bad input writes nothing.
 """
 import argparse
 import json
+import re
 import sys
 import tomllib
 from pathlib import Path
 
-from host.argtypes import nonneg_float, positive_float, positive_int
+from host.argtypes import nonneg_float, nonneg_int, positive_float, positive_int, sim_speed
 from host.errors import InputError, JobFailed, KerfError, MachineFault
 from host.fileio import atomic_dir
 
@@ -34,6 +35,65 @@ RECIPE_KEYS = {
     "camera": {"profile", "image", "capture"},
 }
 
+# what each value must be that no command reads from a command line of its own (the [dissect] numbers are read
+# as their flags would be: _checked); TOML already gives strings, booleans and tables their type
+RECIPE_KINDS = {
+    ("recipe", "name"): "string", ("recipe", "seed"): nonneg_int, ("pieces", "file"): "string",
+    ("dissect", "method"): "string", ("dissect", "figures"): "strings", ("dissect", "shapes"): "strings",
+    ("dissect", "design"): "string", ("dissect", "seed"): nonneg_int,
+    ("cut", "profile"): "string", ("cut", "material"): "string", ("cut", "compensate"): "boolean",
+    ("cut", "sheet"): "table",
+    ("cell", "simulated"): "boolean", ("cell", "port"): "string", ("cell", "baud"): positive_int,
+    ("cell", "speed"): sim_speed, ("cell", "scenario"): "string",
+    ("camera", "profile"): "string", ("camera", "image"): "string", ("camera", "capture"): "string",
+}
+_KIND_TEST = {"string": lambda v: isinstance(v, str) and v != "",
+              "strings": lambda v: isinstance(v, list) and all(isinstance(x, str) and x != "" for x in v),
+              "boolean": lambda v: isinstance(v, bool), "table": lambda v: isinstance(v, dict)}
+_KIND_NAME = {"string": "a non-empty string", "strings": "a list of file names", "boolean": "true or false",
+              "table": "a table"}
+
+
+def _check_kinds(doc, path):
+    for (table, key), kind in RECIPE_KINDS.items():
+        if key not in doc.get(table, {}):
+            continue
+        value, place = doc[table][key], f"[{table}] {key}"
+        if kind in _KIND_TEST:
+            if not _KIND_TEST[kind](value):
+                raise InputError(path, place, f"expected {_KIND_NAME[kind]}, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise InputError(path, place, f"expected a number, got {value!r}")
+        else:
+            try:
+                kind(str(value))
+            except argparse.ArgumentTypeError as e:
+                raise InputError(path, place, str(e)) from None
+
+
+# where make_job's own errors come from when the recipe gave the value: its flags', and the profile's [sheet]
+_CUT_PLACES = {"--profile": "profile", "--material": "material", "sheet": "sheet"}
+
+
+def _check_cut(cut, path):
+    """The [cut] table resolved as make_job will resolve it (profile, material, sheet on the bed), before anything
+    is written; an error in a value the recipe gave names the recipe and its key, not the profile."""
+    from gcode.api import check_sheet_on_bed, sheet_override
+    from gcode.profile import resolve_profile
+
+    sheet = cut.get("sheet") or {}
+    try:
+        check_sheet_on_bed(resolve_profile(cut["profile"], material=cut.get("material"),
+                                           overrides=sheet_override(sheet or None)))
+    except InputError as e:
+        key = _CUT_PLACES.get(e.place) if e.file is None else None
+        m = re.fullmatch(r"\[sheet\](?: (\w+))?", e.place or "")
+        if key is None and sheet and m and (m.group(1) is None or m.group(1) in sheet):
+            key = f"sheet.{m.group(1)}" if m.group(1) else "sheet"
+        if key is None:
+            raise
+        raise InputError(path, f"[cut] {key}", e.problem) from None
+
 
 def read_recipe(path):
     path = Path(path)
@@ -55,6 +115,7 @@ def read_recipe(path):
         for key in value:
             if key not in RECIPE_KEYS[table]:
                 raise InputError(path, f"[{table}] {key}", f"unknown key (expected one of {', '.join(sorted(RECIPE_KEYS[table]))})")
+    _check_kinds(doc, path)
     if ("pieces" in doc) == ("dissect" in doc):
         raise InputError(path, None, "a recipe needs exactly one of [pieces] file = … or [dissect]")
     if "pieces" in doc and "file" not in doc["pieces"]:
@@ -82,6 +143,9 @@ def read_recipe(path):
     cut.setdefault("profile", "grbl-laser")
     if cut["profile"].endswith(".toml"):
         cut["profile"] = resolve(cut["profile"])
+    if str(cut.get("material", "")).endswith(".toml"):
+        cut["material"] = resolve(cut["material"])
+    _check_cut(cut, path)
     cell = doc.setdefault("cell", {})
     cell.setdefault("simulated", "port" not in cell)
     if cell.get("scenario"):

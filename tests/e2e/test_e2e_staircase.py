@@ -91,3 +91,35 @@ def test_bad_dissect_number_names_the_recipe_and_key(tmp_path, run_kerf, line, k
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "bad.toml" in r.stderr and f"[dissect] {key}" in r.stderr, r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("table, line, place", [
+    ("cut", "profile = 5", "[cut] profile"),                    # before: a traceback, exit 1
+    ("cut", 'compensate = "yes"', "[cut] compensate"),          # before: taken as true
+    ("cut", 'material = "balsa"', "[cut] material"),            # before: named --material
+    ("cut", "sheet = { width = -5 }", "[cut] sheet.width"),     # before: named the shipped profile's file
+    ("cut", "sheet = { width = 5000, height = 5000 }", "[cut] sheet"),
+    ("cut", 'sheet = "big"', "[cut] sheet"),                    # before: "unknown sheet field(s) b, g, i"
+    ("cell", 'speed = "warp"', "[cell] speed"),                 # before: two tracebacks, exit 1
+    ("cell", "speed = -2", "[cell] speed"),                     # before: the sim port's exit, exit 3
+    ("cell", 'simulated = "no"', "[cell] simulated"),           # before: taken as true, the job ran
+    ("cell", "baud = 0", "[cell] baud"),
+    ("recipe", 'seed = "abc"', "[recipe] seed"),                # before: a traceback, exit 1
+    ("recipe", "name = 5", "[recipe] name")])
+def test_bad_recipe_value_names_the_recipe_and_key(tmp_path, run_kerf, table, line, place):
+    key = line.split()[0]
+    rows, current = [], None
+    for row in recipe(tmp_path).read_text().splitlines():
+        current = row if row.startswith("[") else current
+        if current != f"[{table}]" or row.split(" ")[0] != key:
+            rows.append(row)
+        if row == f"[{table}]":
+            rows.append(line)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("\n".join(rows) + "\n")
+    assert line in bad.read_text()
+    out = tmp_path / "out"
+    r = run_kerf("run", bad, "-o", out)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"kerf: {bad}: {place}: "), r.stderr
+    assert not out.exists()
