@@ -55,3 +55,18 @@ def sim_speed(text):
         if not (math.isfinite(v) and v > 0):
             raise argparse.ArgumentTypeError(f"expected a positive number or 'max', got {text!r}")
     return text
+
+
+def at_most(kind, highest):
+    """`kind` (one of the types above) of at most `highest`, where more runs out of memory or range:
+    --refine-factor 1000 ended in a segmentation fault inside nlopt, a lattice cell of 1e308 mm in infinite
+    coordinates."""
+    def read(text):
+        v = kind(text)
+        if v > highest:
+            raise argparse.ArgumentTypeError(f"expected at most {highest:g}, got {text}")
+        return v
+    return read
+
+
+cell_size_mm = at_most(positive_float, 1000.0)  # a lattice cell's side: a metre is already no puzzle

@@ -7,6 +7,7 @@ the heavy work is imported inside `func`.
 """
 import argparse
 import importlib
+import logging
 import sys
 
 from host.errors import KerfError
@@ -22,8 +23,16 @@ COMMANDS = [
 ]
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """A usage error is one line on stderr, exit 2 (CONTRACTS §1), not argparse's usage block before it; the
+    subcommands' parsers are of this class too (add_subparsers makes them so)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="kerf", description="kerf: design, cut and check dissection puzzles.")
+    parser = OneLineParser(prog="kerf", description="kerf: design, cut and check dissection puzzles.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -37,6 +46,9 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = args.debug or "--debug" in argv
+    if not debug:
+        # pymodbus logs a refused connection itself, before the one line kerf says about it
+        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
     try:
         status = args.func(args)
     except KerfError as e:

@@ -7,6 +7,8 @@ output behind (CONTRACTS §1).
 """
 import contextlib
 import json
+import math
+import numbers
 import os
 import shutil
 import tempfile
@@ -81,10 +83,45 @@ def _umask():
     return mask
 
 
+def check_outputs(outputs, inputs=()):
+    """Before a command writes anything: every output can be written where it is asked for (not a folder, its
+    folder can be made) and none is one of the inputs (`kerf gcode a.json -o a.json` had replaced its input)."""
+    same = {_identity(p): p for p in inputs if p is not None and Path(p).exists()}
+    for out in outputs:
+        if out is None:
+            continue
+        out = Path(out)
+        if out.is_dir():
+            raise InputError(out, None, "is a folder: the output was not written")
+        if out.exists() and _identity(out) in same:
+            raise InputError(out, None, f"is also an input ({same[_identity(out)]}): not overwritten")
+        _writable_folder(out.parent, out)
+
+
+def _identity(path):
+    st = Path(path).stat()
+    return st.st_dev, st.st_ino
+
+
+def _writable_folder(folder, target):
+    """Make `folder` (and its parents) or say why it cannot be: one line naming the output, exit 2."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(target, None, f"cannot make its folder {folder}: {e.strerror or e}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(target, None, f"cannot write into {folder}")
+
+
 def _tmp_beside(path, suffix=""):
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix + ".tmp", dir=path.parent)
+    if path.is_dir():
+        raise InputError(path, None, "is a folder: the output was not written")
+    _writable_folder(path.parent, path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix + ".tmp", dir=path.parent)
+    except OSError as e:
+        raise InputError(path, None, f"cannot write it: {e.strerror or e}") from None
     os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; an output is an ordinary file
     os.close(fd)
     return Path(tmp)
@@ -121,13 +158,24 @@ def atomic_dir(path):
 
     Files already in `path` that the run did not write are left alone; on error nothing is moved."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    if path.exists() and not path.is_dir():
+        raise InputError(path, None, "is a file, not a folder: nothing was written")
+    _writable_folder(path.parent, path)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    except OSError as e:
+        raise InputError(path, None, f"cannot write beside it: {e.strerror or e}") from None
     os.chmod(tmp, 0o777 & ~_umask())
     try:
         yield tmp
         path.mkdir(parents=True, exist_ok=True)
-        for item in sorted(tmp.rglob("*")):
+        items = sorted(tmp.rglob("*"))
+        for item in items:  # every destination checked before the first file moves: all or nothing
+            dest = path / item.relative_to(tmp)
+            if dest.exists() and dest.is_dir() != item.is_dir():
+                raise InputError(dest, None, f"is a {'folder' if dest.is_dir() else 'file'} where the run writes a "
+                                 f"{'folder' if item.is_dir() else 'file'}: nothing was written")
+        for item in items:
             rel = item.relative_to(tmp)
             dest = path / rel
             if item.is_dir():
@@ -137,3 +185,33 @@ def atomic_dir(path):
                 os.replace(item, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def as_finite(value):
+    """A JSON number as a finite float; None for booleans, strings, NaN, inf and integers too large for a float.
+
+    Why not float(value): it takes strings ("0.0", "nan") and booleans (false is 0), and an integer too large
+    for a float (10**400 written out in full) raises OverflowError, which readers guarding for ValueError miss."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if math.isfinite(number) else None
+
+
+def finite_number(value, path, place):
+    """A number of a JSON document as a finite float, or one InputError naming the file and the place."""
+    number = as_finite(value)
+    if number is None:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise InputError(path, place, f"expected a number, got {shown(value)}")
+        raise InputError(path, place, "expected a finite number")
+    return number
+
+
+def shown(value, chars=40):
+    """A bad value as a message quotes it: its repr, at most `chars` long."""
+    text = repr(value)
+    return text if len(text) <= chars else text[:chars - 1] + "…"
