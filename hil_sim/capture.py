@@ -49,12 +49,13 @@ def capture_file(out_path, job_path, trace_path, camera=None, scenario=None, see
 
     from host.errors import InputError
     from host.fileio import atomic_write, read_format
+    from host.verify.profile import read_camera
 
     ext = Path(out_path).suffix.lower()
     if ext not in (".png", ".tif", ".tiff", ".bmp"):
         raise InputError(out_path, None, "the image name must end in .png (or .tif, .bmp): lossless formats only")
     job = read_format(job_path, "kerf.job")
-    camera_doc = read_format(camera, "kerf.camera") if camera else None
+    camera_doc = read_camera(camera) if camera else None
     image, _ = photograph_job(job, trace_path, camera_doc, scenario, seed)
     ok, data = cv2.imencode(ext, np.ascontiguousarray(image))
     if not ok:

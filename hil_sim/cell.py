@@ -25,7 +25,7 @@ from pathlib import Path
 from host.argtypes import sim_speed
 from host.errors import InputError, MachineFault
 from hil_sim.cellio import CellIOServer, CellSignals
-from hil_sim.firmware import find_firmware
+from hil_sim.firmware import check_nvs_file, find_firmware
 from hil_sim.relay import PtyRelay
 from hil_sim.scenario import load_scenario
 
@@ -145,6 +145,8 @@ class SimCell:
         self.scenario = load_scenario(scenario)
         self.seed = self.scenario["seed"] if self.scenario["seed"] is not None else int(seed)
         self._nvs = Path(nvs) if nvs else None
+        if self._nvs is not None:
+            check_nvs_file(self._nvs)
         self._want_cell_io = cell_io
         self.baud = int(baud)
         self._want_modbus_rtu = modbus_rtu

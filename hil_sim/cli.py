@@ -1,5 +1,5 @@
 """`kerf sim`: start the simulated cell (CONTRACTS §1), or photograph a cut sheet with --capture."""
-from host.argtypes import sim_speed
+from host.argtypes import nonneg_int, positive_int, sim_speed
 
 
 def register(subparsers):
@@ -16,9 +16,9 @@ def register(subparsers):
     p.add_argument("--trace", help="write the plant trace (CONTRACTS §6) to this file; with --capture, the trace to read")
     p.add_argument("--speed", type=sim_speed, default="max", help="simulated time runs X times real time, or 'max' (default)")
     p.add_argument("--scenario", help="fault scenario (TOML, see hil_sim/scenario.py)")
-    p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--nvs", help="the controller's non-volatile store file (kept across runs)")
-    p.add_argument("--baud", type=int, default=115200, help="emulated serial line rate (default 115200)")
+    p.add_argument("--baud", type=positive_int, default=115200, help="emulated serial line rate (default 115200)")
     p.add_argument("--capture", metavar="FILE", help="write a camera image (PNG) of the sheet cut by --trace for --job")
     p.add_argument("--job", help="with --capture: the job (kerf.job/1) whose sheet was cut")
     p.add_argument("--camera", help="with --capture: camera profile (kerf.camera/1; default: the shipped one)")

@@ -4,10 +4,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from host.errors import MachineFault
+from host.errors import InputError, MachineFault
 
 REPO = Path(__file__).resolve().parents[1]
 SIM_BINARY = REPO / "firmware" / "build" / "sim" / "kerf-fw-sim"
+NVS_BYTES = 2048  # the sim port's store (firmware/ports/sim/sim_main.c NVS_SIZE)
 
 
 def find_firmware(build=True):
@@ -33,3 +34,16 @@ def find_firmware(build=True):
         last = (done.stderr.strip().splitlines() or done.stdout.strip().splitlines() or ["no output"])[-1]
         raise MachineFault(f"building the firmware sim port failed (make -C firmware sim): {last}")
     return SIM_BINARY
+
+
+def check_nvs_file(path):
+    """An --nvs file must be the sim port's store or not exist yet (the port refuses others too, exit 2): `kerf sim
+    --nvs pieces.json` had made the pieces 2048 bytes of store."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(path, None, "is a folder, not a controller store file")
+    if not path.parent.is_dir():
+        raise InputError(path, None, f"no such folder {path.parent}")
+    if path.exists() and path.stat().st_size not in (0, NVS_BYTES):
+        raise InputError(path, None, f"not a controller store ({path.stat().st_size} bytes, expected {NVS_BYTES}): "
+                         "not overwritten")

@@ -41,6 +41,16 @@ KINDS = {
 }
 CAMERA_KINDS = ("camera-dark", "camera-blur")
 COMMON = {"at": float, "duration": float, "kind": str}
+# (lowest, highest) of each number; TOML also reads nan and inf, and `at = nan` had passed every check
+RANGES = {"at": (0.0, 1e6), "duration": (0.0, 1e6), "off_s": (0.0, 1e6), "drop_rate": (0.0, 1.0),
+          "corrupt_rate": (0.0, 1.0), "gain": (0.0, 1.0), "sigma_px": (0.0, 100.0),
+          "shift_mm": (0.0, 50.0), "turn_deg": (0.0, 180.0)}
+
+
+def _in_range(path, place, key, value):
+    lo, hi = RANGES[key]
+    if not lo <= value <= hi:  # false for nan too
+        raise InputError(path, place, f"expected a number from {lo:g} to {hi:g}, got {value!r}")
 
 
 def _number(value, want):
@@ -68,11 +78,9 @@ def parse_fault(entry, path, index):
             fault[key] = _number(value, allowed[key])
         except TypeError:
             raise InputError(path, f"{place}.{key}", f"expected a {allowed[key].__name__}, got {value!r}") from None
-    if fault["at"] < 0 or fault.get("duration", 0) < 0:
-        raise InputError(path, place, "times must not be negative")
-    for key in ("drop_rate", "corrupt_rate"):
-        if not 0 <= fault.get(key, 0) <= 1:
-            raise InputError(path, f"{place}.{key}", "a rate is between 0 and 1")
+    for key, value in fault.items():
+        if key in RANGES:
+            _in_range(path, f"{place}.{key}", key, value)
     if kind == "serial-noise" and fault.setdefault("direction", "both") not in ("both", "to_fw", "to_host"):
         raise InputError(path, f"{place}.direction", "is one of both, to_fw, to_host")
     if kind == "limit" and fault.setdefault("axis", "x") not in ("x", "y", "z"):
@@ -93,8 +101,9 @@ def parse_scenario(doc, path="scenario"):
     if not isinstance(settle, dict) or set(settle) - {"shift_mm", "turn_deg"}:
         raise InputError(path, "settle", "a table with shift_mm and turn_deg")
     for k, v in settle.items():
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
-            raise InputError(path, f"settle.{k}", f"expected a non-negative number, got {v!r}")
+        if not isinstance(v, (int, float)) or isinstance(v, bool):
+            raise InputError(path, f"settle.{k}", f"expected a number, got {v!r}")
+        _in_range(path, f"settle.{k}", k, v)
     entries = doc.get("fault", [])
     if not isinstance(entries, list):
         raise InputError(path, "fault", "expected an array of tables ([[fault]])")

@@ -35,7 +35,7 @@ def serve_stdio(args):
     """The firmware's UART on this process's stdin/stdout (it inherits them, so no byte passes through
     Python); the cell I/O device runs beside it, its endpoint on stderr. Scenarios need --pty."""
     from hil_sim.cellio import CellIOServer, CellSignals
-    from hil_sim.firmware import find_firmware
+    from hil_sim.firmware import check_nvs_file, find_firmware
 
     if args.scenario:
         from host.errors import InputError
@@ -46,6 +46,7 @@ def serve_stdio(args):
     if args.trace:
         cmd += ["--trace", args.trace]
     if args.nvs:
+        check_nvs_file(args.nvs)
         cmd += ["--nvs", args.nvs]
     signals = CellSignals()
     server = CellIOServer(signals)

@@ -26,12 +26,28 @@ def parse_trace(text, source="trace"):
             raise InputError(source, f"line {n}", "a number field is not a number") from None
         states.append(fields[5].strip())
     arr = np.array(rows, dtype=np.float64).reshape(-1, 5)
+    bad_rows = ~np.all(np.isfinite(arr), axis=1) | (arr[:, 4] < 0) | (arr[:, 4] > 1)
+    if np.any(bad_rows):
+        k = int(np.argmax(bad_rows))
+        what = "power must be from 0 to 1 (CONTRACTS §6)" if np.all(np.isfinite(arr[k])) else "a number is not finite"
+        raise InputError(source, f"line {_line_of(lines, k)}", what)
     if arr.size and np.any(np.diff(arr[:, 0]) < 0):
-        bad = int(np.argmax(np.diff(arr[:, 0]) < 0)) + 3
-        raise InputError(source, f"line {bad}", "time goes backwards")
+        bad = int(np.argmax(np.diff(arr[:, 0]) < 0)) + 1
+        raise InputError(source, f"line {_line_of(lines, bad)}", "time goes backwards")
     out = {name: arr[:, k].copy() for k, name in enumerate(COLUMNS)}
     out["state"] = states
     return out
+
+
+def _line_of(lines, row):
+    """The file's line number of data row `row` (blank lines are skipped)."""
+    seen = -1
+    for n, line in enumerate(lines[1:], 2):
+        if line.strip():
+            seen += 1
+            if seen == row:
+                return n
+    return len(lines)
 
 
 def read_trace(path):

@@ -9,7 +9,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from host.errors import InputError, JobFailed, MachineFault
+from host.errors import InputError, JobFailed
 
 SIGNALS = ["door closed", "e-stop chain healthy", "extraction running", "air-assist pressure", "chiller"]
 

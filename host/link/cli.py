@@ -8,6 +8,8 @@ the job runs: space/! feed hold, ~/c cycle start, x soft reset.
 """
 from pathlib import Path
 
+from host.argtypes import nonneg_float, positive_float, positive_int
+
 
 def register(subparsers):
     p = subparsers.add_parser("send", help="stream a job to a GRBL 1.1-compatible controller, real or simulated",
@@ -18,18 +20,18 @@ def register(subparsers):
     where.add_argument("--sim", action="store_true", help="start the simulated cell and stream to it")
     where.add_argument("--modbus", metavar="URL",
                        help="stream over the controller's Modbus mailbox: rtu:///dev/ttyX?baud=19200 or tcp://HOST:PORT")
-    p.add_argument("--baud", type=int, default=115200, help="serial baud rate (default 115200)")
+    p.add_argument("--baud", type=positive_int, default=115200, help="serial baud rate (default 115200)")
     p.add_argument("--cell", metavar="HOST:PORT", help="cell I/O (Modbus TCP) whose interlocks must be good")
     p.add_argument("--resume", action="store_true", help="continue an interrupted job from its journal")
     p.add_argument("--journal", help="journal file (default: JOB.nc.journal.sqlite beside the job)")
     p.add_argument("--check", action="store_true", help="run the whole job in GRBL check mode ($C) before cutting")
     p.add_argument("--send-response", action="store_true", help="wait for each line's answer before the next")
-    p.add_argument("--auto-resume", type=float, metavar="S",
+    p.add_argument("--auto-resume", type=nonneg_float, metavar="S",
                    help="with --cell: cycle start once the cell has been good for S seconds after an interlock hold")
     p.add_argument("--no-air", action="store_true", help="the job does not need air assist (cell check)")
     p.add_argument("--trace", help="with --sim: write the plant trace (CONTRACTS §6) to this file")
     p.add_argument("--poll-hz", type=float, default=5.0, help="status polling rate (default 5 Hz, at most 10)")
-    p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the controller to answer (default 5)")
+    p.add_argument("--timeout", type=positive_float, default=5.0, help="seconds to wait for the controller to answer (default 5)")
     p.add_argument("--command", choices=["hold", "resume", "reset", "unlock"],
                    help="send one operator command to the controller at --port instead of a job")
     p.add_argument("--quiet", action="store_true", help="no progress bar (and no keys)")
@@ -54,6 +56,13 @@ def run(args):
         raise InputError(None, "JOB", "a G-code file to send is needed (or --command)")
     if not 0 < args.poll_hz <= 10:
         raise InputError(None, "--poll-hz", f"must be in (0, 10], not {args.poll_hz:g}")
+    if args.resume and not args.port:
+        raise InputError(None, "--resume", "needs --port: a job resumes on the controller it was sent to "
+                         "(a simulated cell starts afresh)")
+    if args.trace:
+        from host.fileio import check_outputs
+
+        check_outputs([args.trace], inputs=[args.job])
     lines = read_program(args.job)
     bar = ProgressBar(len(lines), estimate_seconds(Path(args.job).read_text()), quiet=args.quiet)
     try:

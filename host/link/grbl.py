@@ -23,6 +23,7 @@ CYCLE_START = b"~"
 STATUS = b"?"
 
 _COMMENT = re.compile(r"\([^)]*\)|;.*$")
+REALTIME_BYTES = frozenset(b.decode() for b in (SOFT_RESET, FEED_HOLD, CYCLE_START, STATUS))
 
 
 def clean_line(raw):
@@ -39,6 +40,11 @@ def program_lines(text, source="program", rx_size=RX_BUFFER):
         line = clean_line(raw)
         if not line:
             continue
+        rt = next((c for c in line if c in REALTIME_BYTES or ord(c) < 0x20), None)
+        if rt is not None:
+            # GRBL acts on a real-time byte the moment it arrives, wherever it sits in the stream: a `!` in a
+            # program held the feed and the sender waited for ever
+            raise InputError(source, f"line {n}", f"real-time or control byte {rt!r} in a program line")
         if len(line) + 1 > rx_size:
             raise InputError(source, f"line {n}", f"{len(line) + 1} bytes with its newline, longer than the "
                              f"controller's {rx_size}-byte receive buffer")
@@ -250,7 +256,7 @@ def is_setting_line(text):
 
 
 def stream(link, lines, rx_size=RX_BUFFER, poll_hz=5.0, progress=None, response_timeout=60.0, idle_timeout=600.0,
-           send_response=False, journal=None, silence_timeout=5.0):
+           send_response=False, journal=None, silence_timeout=5.0, source=None):
     """Stream (key, text) pairs with character counting; wait for Idle at the end.
 
     `key` is the line's index in the job (its journal key), or None for lines the sender adds
@@ -260,6 +266,7 @@ def stream(link, lines, rx_size=RX_BUFFER, poll_hz=5.0, progress=None, response_
     interrupted job can be resumed.
     A controller that sends nothing at all — not even status reports — for `silence_timeout`
     seconds is taken as a lost link (the cable, or the controller's power).
+    `source`: (job file, its line number per key), so that a rejected line is named where the user can find it.
     Raises JobFailed on error:N / ALARM:N (after a safe stop), MachineFault on a lost link."""
     t0 = time.monotonic()
     link.last_rx = t0
@@ -316,8 +323,14 @@ def stream(link, lines, rx_size=RX_BUFFER, poll_hz=5.0, progress=None, response_
                 journal.mark_acked(key)
             if line.startswith("error:"):
                 safe_stop(link)
-                where = f"line {key + 1} " if key is not None else ""
-                raise JobFailed(f"{link.name}: {where}({text}) was rejected: {describe(line)}; job stopped")
+                if key is None:
+                    where = f"{link.name}: a line the sender added "
+                elif source is not None:
+                    where = f"{source[0]}: line {source[1][key]} "
+                else:
+                    where = f"{link.name}: line {key + 1} of the program "
+                raise JobFailed(f"{where}({text}) was rejected by the controller at {link.name}: {describe(line)}; "
+                                "job stopped")
             if progress:
                 progress(acked, len(lines), link.status)
         elif line.startswith("ALARM:"):

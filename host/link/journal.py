@@ -35,6 +35,30 @@ def journal_path_for(job_path):
     return Path(str(job_path) + ".journal.sqlite")
 
 
+def check_replaceable(path):
+    """A new journal may be written at `path`: nothing is there, or an earlier journal."""
+    path = Path(path)
+    if path.exists() and not is_journal(path):
+        raise InputError(path, None, "exists and is not a kerf job journal: not overwritten")
+    if not path.parent.is_dir():
+        raise InputError(path, None, f"no such folder {path.parent}")
+
+
+def is_journal(path):
+    """Whether `path` is a journal that Journal.create wrote (SQLite with the job's digest)."""
+    try:
+        with open(path, "rb") as f:
+            if f.read(16) != b"SQLite format 3\x00":
+                return False
+        db = sqlite3.connect(f"file:{Path(path).resolve()}?mode=ro", uri=True)
+        try:
+            return db.execute("SELECT v FROM job WHERE k = 'sha256'").fetchone() is not None
+        finally:
+            db.close()
+    except (OSError, sqlite3.Error):
+        return False
+
+
 class Journal:
     """One job's journal file. Acknowledgements are batched in memory and flushed every
     `flush_s`; losing the last batch in a crash only widens what resume must reconcile."""
@@ -53,8 +77,10 @@ class Journal:
     # -- creation and checks -------------------------------------------------
     @classmethod
     def create(cls, path, job_path, lines):
-        """A fresh journal for `job_path` with `lines` = [(source line, text)]."""
+        """A fresh journal for `job_path` with `lines` = [(source line, text)], replacing an earlier journal at
+        `path`, but no other file (`--journal` given the job itself had deleted it)."""
         path = Path(path)
+        check_replaceable(path)
         for suffix in ("", "-wal", "-shm"):
             Path(str(path) + suffix).unlink(missing_ok=True)
         j = cls(path)

@@ -198,7 +198,8 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
     if text is None:
         raise InputError(job_path, None, "no such file")
     journal = Journal.open_for(journal_path or journal_path_for(job_path), job_path)
-    texts = [t for _, t in grbl.program_lines(text, source=str(job_path))]
+    numbered = grbl.program_lines(text, source=str(job_path))
+    texts = [t for _, t in numbered]
     link = grbl.connect(port, baud, timeout)
     try:
         status, reset_seen = settle(link)
@@ -223,7 +224,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         journal.event("resume", f"from line {start + 1} at {pos}")
         lines = [(None, t) for t in pre] + [(k, texts[k]) for k in range(start, len(texts))]
         result = grbl.stream(link, lines, rx_size=link.info.get("rx_size", grbl.RX_BUFFER) if link.info else 128,
-                             progress=progress, journal=journal, **kw)
+                             progress=progress, journal=journal, source=(str(job_path), [n for n, _ in numbered]), **kw)
         return result, start
     finally:
         journal.close()

@@ -5,7 +5,7 @@ from pathlib import Path
 from host.errors import InputError, JobFailed, MachineFault
 from host.fileio import read_text
 from host.link import grbl, preflight
-from host.link.journal import Journal, journal_path_for
+from host.link.journal import Journal, check_replaceable, journal_path_for
 
 
 def read_program(job_path, rx_size=grbl.RX_BUFFER):
@@ -23,6 +23,8 @@ def send_job(job_path, port, baud=115200, *, check=False, send_response=False, c
     from host.link.cellio import preflight as cell_preflight
 
     src = read_program(job_path)
+    journal_file = Path(journal_path) if journal_path else journal_path_for(job_path)
+    check_replaceable(journal_file)  # before the controller is touched
     link = grbl.connect(port, baud, timeout)
     try:
         rx = link.info.get("rx_size", grbl.RX_BUFFER)
@@ -36,7 +38,7 @@ def send_job(job_path, port, baud=115200, *, check=False, send_response=False, c
             preflight.check_mode_pass(link, texts, str(job_path))
         if cell:
             cell_preflight(cell, need_air=need_air)
-        journal = Journal.create(journal_path or journal_path_for(job_path), job_path, src)
+        journal = Journal.create(journal_file, job_path, src)
         journal.planner_blocks = link.info.get("planner_blocks")
         monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s) if cell \
             else contextlib.nullcontext()
@@ -46,7 +48,8 @@ def send_job(job_path, port, baud=115200, *, check=False, send_response=False, c
         try:
             with monitor, key_reader:
                 result = grbl.stream(link, list(enumerate(texts)), rx_size=rx, poll_hz=poll_hz, progress=progress,
-                                     send_response=send_response, journal=journal)
+                                     send_response=send_response, journal=journal,
+                                     source=(str(job_path), [n for n, _ in src]))
         except (JobFailed, MachineFault) as e:
             if cell and monitor.estop:
                 raise MachineFault(f"cell e-stop: the controller was reset and the job stopped ({e})") from None

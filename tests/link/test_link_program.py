@@ -92,3 +92,27 @@ def test_plan_resume_from_end_of_a_line(tmp_path):
     assert "M4S1000" in pre and "F600" in pre and pre[0] == "M5"
     assert new_texts[5] == "G1X0Y10"      # the motion mode the preamble's G0 replaced
     j.close()
+
+
+def test_a_journal_is_written_only_over_a_journal(tmp_path):
+    # `--journal` given another file had deleted it and written SQLite in its place (the job itself, once)
+    job = tmp_path / "a.nc"
+    job.write_text("G0X1\n")
+    Journal.create(tmp_path / "a.sqlite", job, [(1, "G0X1")]).close()
+    Journal.create(tmp_path / "a.sqlite", job, [(1, "G0X1")]).close()  # an earlier journal is replaced
+    for victim in (job, tmp_path / "pieces.json"):
+        victim.write_text(victim.read_text() if victim.exists() else '{"format": "kerf.pieces/1"}\n')
+        before = victim.read_bytes()
+        with pytest.raises(InputError) as e:
+            Journal.create(victim, job, [(1, "G0X1")])
+        assert "not a kerf job journal" in str(e.value) and victim.read_bytes() == before
+
+
+@pytest.mark.parametrize("line", ["G0X5!", "!", "G1X1~", "?", "\x18", "G0\x07X1"])
+def test_program_lines_refuse_real_time_bytes(line):
+    # GRBL acts on `!`, `~`, `?` and 0x18 wherever they arrive: a program holding one had hung the sender (`!`) or
+    # alarmed the machine (0x18); in a comment they are no command and stay allowed
+    with pytest.raises(InputError) as e:
+        grbl.program_lines(f"G21\n{line}\n", source="job.nc")
+    assert str(e.value).startswith("job.nc: line 2: real-time or control byte")
+    assert grbl.program_lines("G21 (is it on? yes!)\nG0X1 ; stop~\n") == [(1, "G21"), (2, "G0X1")]

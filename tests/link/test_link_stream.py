@@ -40,11 +40,13 @@ def test_stream_square_and_trace_is_safe(tmp_path, controller, run_kerf):
 
 
 def test_rejected_line_stops_the_job_with_grbl_text(tmp_path, controller, run_kerf):
-    job = write_job(tmp_path, "G21G90\nG1X10\nG0X0\n")  # no feed rate yet: error:22
+    job = write_job(tmp_path, "G21G90\n(a comment)\n\nG1X10\nG0X0\n")  # no feed rate yet: error:22
     r = run_kerf("send", job, "--port", controller.port, "--quiet")
     assert r.returncode == 1
     assert "error:22" in r.stderr and "Feed rate has not yet been set" in r.stderr
     assert r.stderr.count("\n") == 1
+    # the job file and its own line number (the port and the 2nd line sent, before)
+    assert f"{job}: line 4 (G1X10) was rejected by the controller at {controller.port}" in r.stderr, r.stderr
 
 
 def test_send_response_mode_streams_the_same_job(tmp_path, controller, run_kerf):

@@ -66,7 +66,15 @@ def test_sim_capture_writes_a_photograph_of_the_cut_sheet(cut_square, tmp_path, 
 @pytest.mark.parametrize("text,complaint", [
     ('[[fault]]\nat = 1\nkind = "meteor"\n', "fault[0].kind: unknown fault kind 'meteor'"),
     ('[[fault]]\nat = "soon"\nkind = "door-open"\n', "fault[0].at: expected a float"),
-    ('[[fault]]\nat = 1\nkind = "serial-noise"\ndrop_rate = 2\n', "fault[0].drop_rate: a rate is between 0 and 1"),
+    ('[[fault]]\nat = 1\nkind = "serial-noise"\ndrop_rate = 2\n', "fault[0].drop_rate: expected a number from 0 to 1"),
+    # nan and inf are TOML numbers: each had passed (at = nan) or ended in a traceback (settle inf)
+    ('[[fault]]\nat = nan\nkind = "door-open"\n', "fault[0].at: expected a number from 0 to 1e+06, got nan"),
+    ('[[fault]]\nat = 1\nkind = "door-open"\nduration = inf\n', "fault[0].duration: expected a number from 0"),
+    ('[[fault]]\nkind = "camera-blur"\nsigma_px = -5.0\n', "fault[0].sigma_px: expected a number from 0 to 100"),
+    ('[[fault]]\nkind = "camera-dark"\ngain = -1.0\n', "fault[0].gain: expected a number from 0 to 1"),
+    ('[[fault]]\nat = 1\nkind = "power-loss"\noff_s = -5.0\n', "fault[0].off_s: expected a number from 0"),
+    ('[settle]\nshift_mm = inf\n', "settle.shift_mm: expected a number from 0 to 50, got inf"),
+    ('[settle]\nturn_deg = nan\n', "settle.turn_deg: expected a number from 0 to 180, got nan"),
     ('seed = -1\n', "seed: expected a non-negative integer"),
     ('[[fault]\n', "malformed TOML"),
 ])
@@ -115,3 +123,35 @@ def test_sim_shipped_example_scenario_reads():
     assert [f["kind"] for f in scen["faults"]] == ["serial-noise", "door-open", "extraction-fail", "modbus-freeze"]
     assert [f["kind"] for f in scen["camera"]] == ["camera-blur"]
     assert all(f["kind"] in KINDS for f in scen["faults"] + scen["camera"])
+
+
+def test_sim_nvs_is_written_only_over_a_store(tmp_path, run_kerf):
+    # `kerf sim --nvs pieces.json` had made the file 2048 bytes of controller store; the sim port refuses too
+    from hil_sim.firmware import find_firmware
+
+    victim = tmp_path / "pieces.json"
+    victim.write_text('{"format": "kerf.pieces/1", "pieces": []}\n')
+    before = victim.read_bytes()
+    done = run_kerf("sim", "--stdio", "--nvs", victim, input="")
+    assert done.returncode == 2 and done.stderr.strip().endswith("not overwritten"), done.stderr
+    port = subprocess.run([str(find_firmware()), "--stdio", "--nvs", str(victim)], input=b"", capture_output=True)
+    assert port.returncode == 2 and b"not a controller store" in port.stderr
+    assert victim.read_bytes() == before
+    store = tmp_path / "nvs.bin"
+    assert run_kerf("sim", "--stdio", "--nvs", store, input="").returncode == 0
+    assert store.stat().st_size == 2048
+    assert run_kerf("sim", "--stdio", "--nvs", store, input="").returncode == 0  # its own store again
+
+
+@pytest.mark.parametrize("rows, complaint", [
+    ("0,0,0,0,0,Idle\n\n1,0,0,0,5,Run\n", "line 4: power must be from 0 to 1"),   # before: read as it stood
+    ("0,0,0,0,0,Idle\n1,0,0,0,-3,Run\n", "line 3: power must be from 0 to 1"),
+    ("0,0,0,0,0,Idle\n1,nan,0,0,0,Run\n", "line 3: a number is not finite"),
+    ("1,0,0,0,0,Idle\n\n0,0,0,0,0,Run\n", "line 4: time goes backwards")])       # before: named line 3
+def test_a_bad_trace_row_is_named_by_its_line(rows, complaint):
+    from hil_sim.trace import HEADER, parse_trace
+    from host.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        parse_trace(",".join(HEADER) + "\n" + rows, "tr.csv")
+    assert str(e.value) == f"tr.csv: {complaint}" + (" (CONTRACTS §6)" if "power" in complaint else "")

@@ -248,6 +248,13 @@ static void nvs_open(void)
         fprintf(stderr, "kerf-fw-sim: --nvs %s: %s\n", opt.nvs_path, strerror(errno));
         exit(2);
     }
+    /* A file of another size is not this store: extending or rewriting it would destroy it. */
+    off_t size = lseek(nvs_fd, 0, SEEK_END);
+    if (size != 0 && size != (off_t)NVS_SIZE) {
+        fprintf(stderr, "kerf-fw-sim: --nvs %s: not a controller store (%lld bytes, expected %u): not overwritten\n",
+                opt.nvs_path, (long long)size, NVS_SIZE);
+        exit(2);
+    }
     ssize_t n = pread(nvs_fd, nvs_mem, NVS_SIZE, 0);
     if (n < (ssize_t)NVS_SIZE) {
         /* New or short file: extend it with erased bytes so every address exists. */
