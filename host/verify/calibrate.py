@@ -113,8 +113,13 @@ def calibrate_cli(args):
     from host.verify.pipeline import to_gray
     from host.verify.profile import read_camera
 
+    if args.marker_mm >= args.square_mm:
+        raise InputError(None, "--marker-mm", f"{args.marker_mm:g} mm: a board's markers lie inside its squares "
+                         f"(--square-mm {args.square_mm:g})")
     try:
         cols, rows = (int(v) for v in args.board.lower().split("x"))
+        if not (2 <= cols <= 100 and 2 <= rows <= 100):  # OpenCV raised SystemError below 2, and took minutes at 1000
+            raise ValueError(f"{cols} x {rows} squares, expected 2 to 100 each way")
         board = board_of((cols, rows), args.square_mm, args.marker_mm, args.board_dictionary)
     except (ValueError, cv2.error) as e:
         raise InputError(None, "--board", f"expected COLSxROWS with marker smaller than square and a known dictionary ({e})") from None

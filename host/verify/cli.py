@@ -1,4 +1,5 @@
 """`kerf verify` and `kerf calibrate`: camera verification of cut pieces, camera calibration."""
+from host.argtypes import at_most, positive_float, positive_int
 
 
 def register(subparsers):
@@ -19,24 +20,30 @@ def register(subparsers):
     c.add_argument("images", nargs="+", help="photographs of the ChArUco board in different poses")
     c.add_argument("-o", "--output", required=True, help="camera profile to write (kerf.camera/1)")
     c.add_argument("--board", default="8x6", help="board squares, COLSxROWS (default 8x6)")
-    c.add_argument("--square-mm", type=float, default=24.0, help="chessboard square side (default 24)")
-    c.add_argument("--marker-mm", type=float, default=18.0, help="ArUco marker side on the board (default 18)")
+    c.add_argument("--square-mm", type=positive_float, default=24.0, help="chessboard square side (default 24)")
+    c.add_argument("--marker-mm", type=positive_float, default=18.0, help="ArUco marker side on the board (default 18)")
     c.add_argument("--board-dictionary", default="DICT_5X5_100", help="ArUco dictionary of the board")
     c.add_argument("--markers", help="bed marker layout: a kerf.camera/1 file whose markers to keep "
                                      "(default: the simulated cell's layout)")
     c.add_argument("--bed", help="a photograph of the bed to check the bed registration with")
-    c.add_argument("--max-rms-px", type=float, default=0.5, help="reject the set above this overall reprojection error")
-    c.add_argument("--min-images", type=int, default=6, help="reject the set with fewer usable images")
+    c.add_argument("--max-rms-px", type=positive_float, default=0.5, help="reject the set above this overall reprojection error")
+    c.add_argument("--min-images", type=at_most(positive_int, 1000), default=6, help="reject the set with fewer usable images")
     c.set_defaults(func=run_calibrate)
 
 
 def run_verify(args):
+    from pathlib import Path
+
     from hil_sim.camera import default_profile
-    from host.fileio import read_format
+    from host.fileio import check_outputs, read_format
     from host.verify import write_outputs
     from host.verify.images import read_image
     from host.verify.profile import check_camera, read_camera
 
+    out = Path(args.output)
+    # the picture's default name is the report's with .png: `verify REPORT.png -o REPORT.json` had overwritten it
+    check_outputs([out, args.png or out.with_suffix(".png"), args.html or out.with_suffix(".html")],
+                  inputs=[args.image, args.job, args.camera])
     job = read_format(args.job, "kerf.job")
     camera = read_camera(args.camera) if args.camera else check_camera(default_profile(), "built-in camera profile")
     image = read_image(args.image)

@@ -81,6 +81,9 @@ def register_bed(gray, camera_doc, image_name="image", min_markers=MIN_MARKERS):
     src = np.vstack([refined[i] for i in sorted(refined)])
     dst = np.vstack([expected[i] for i in sorted(refined)])
     H, _ = cv2.findHomography(src, dst, 0)
+    if H is None or not np.all(np.isfinite(H)):   # e.g. a camera matrix that maps every corner to nonsense
+        raise InputError(image_name, "bed markers", f"the {len(refined)} bed markers found cannot be mapped onto the "
+                         "camera profile's marker layout: is the profile (camera_matrix, distortion) for this camera?")
     mapped = cv2.perspectiveTransform(src.reshape(-1, 1, 2), H).reshape(-1, 2)
     rms = float(np.sqrt(np.mean(np.sum((mapped - dst) ** 2, axis=1))))
     return {"H": H, "found": sorted(refined), "rms_mm": rms, "corners_px": refined}

@@ -14,48 +14,15 @@ from scipy.optimize import linear_sum_assignment
 from hil_sim.camera import MARKER_PLATE_MARGIN_MM, intrinsics
 from host.errors import InputError
 from host.verify import markers, measure, rectify, segment
+from host.verify.job import check_job, kerf_of, tolerances_of
+from host.verify.profile import check_camera
 
-DEFAULT_TOLERANCES = {"max_hausdorff_mm": 0.25, "max_mean_deviation_mm": 0.06, "max_area_error_rel": 0.01}
 ORTHO_MM_PER_PX = 0.1
 AREA_MATCH_RANGE = (0.6, 1.4)
 SHEET_AREA_FACTOR = 1.5
-DEFAULT_KERF_MM = 0.2
 BRIDGE_STEP_MM = 0.2
 SEPARATION_LEVEL = 0.8
-
-
-def tolerances_of(job_doc):
-    tol = dict(DEFAULT_TOLERANCES)
-    given = ((job_doc.get("profile") or {}).get("verify") or {})
-    for k in tol:
-        if k in given:
-            tol[k] = float(given[k])
-    return tol
-
-
-def kerf_of(job_doc):
-    prof = job_doc.get("profile") or {}
-    for section in ("tool", "material"):
-        v = (prof.get(section) or {}).get("kerf_mm")
-        if isinstance(v, (int, float)):
-            return float(v)
-    return DEFAULT_KERF_MM
-
-
-def check_job(job_doc, job_name):
-    """The job's placements as valid nominal polygons; InputError naming the bad one."""
-    pl = job_doc.get("placements")
-    if not isinstance(pl, list) or not pl:
-        raise InputError(job_name, "placements", "missing or empty: nothing to verify")
-    for k, p in enumerate(pl):
-        try:
-            poly = measure.nominal_polygon(p)
-            ok = poly.is_valid and poly.area > 0 and isinstance(p.get("piece"), (str, int))
-        except (TypeError, ValueError, KeyError, AttributeError):
-            ok = False
-        if not ok:
-            raise InputError(job_name, f"placements[{k}]", "needs a piece id and a simple polygon outline (and holes) in mm")
-    return pl
+MAX_VIEW_PER_PHOTO_PX = 4     # ortho view pixels per photograph pixel, at most
 
 
 def to_gray(image, image_name):
@@ -76,10 +43,23 @@ def check_size(gray, camera_doc, image_name, camera_name):
                          f"{gray.shape[1]}x{gray.shape[0]}: a profile for another camera or resolution")
 
 
-def view_grid(camera_doc, mm_per_px):
+def view_area(camera_doc):
+    """(x0, y0, x1, y1) bed mm of the ortho view: the bed markers' area and their plates."""
     c = np.array([p for m in camera_doc["markers"]["bed"] for p in m["corners_mm"]], np.float64)
     m = MARKER_PLATE_MARGIN_MM + 2.0
-    return rectify.grid_over(c[:, 0].min() - m, c[:, 1].min() - m, c[:, 0].max() + m, c[:, 1].max() + m, mm_per_px)
+    return (float(c[:, 0].min() - m), float(c[:, 1].min() - m), float(c[:, 0].max() + m), float(c[:, 1].max() + m))
+
+
+def view_grid(camera_doc, mm_per_px, camera_name="camera"):
+    """The ortho view's grid; InputError when the markers spread so far that the view would hold
+    many times the photograph's pixels: the photograph cannot resolve it, and it would not fit in memory."""
+    x0, y0, x1, y1 = view_area(camera_doc)
+    grid = rectify.grid_over(x0, y0, x1, y1, mm_per_px)
+    _, _, (w, h) = intrinsics(camera_doc)
+    if grid.rows * grid.cols > MAX_VIEW_PER_PHOTO_PX * w * h:
+        raise InputError(camera_name, "markers.bed", f"the bed markers span {x1 - x0:.0f} x {y1 - y0:.0f} mm: too far "
+                         f"apart for one {w}x{h} photograph to measure at {mm_per_px} mm per pixel")
+    return grid
 
 
 def blank_marker_plates(binary, camera_doc, grid):
@@ -243,12 +223,14 @@ def leftovers(comps, matched, sheet, placements):
 def inspect(image, job_doc, camera_doc, image_name="image", job_name="job", camera_name="camera",
             mm_per_px=ORTHO_MM_PER_PX, seed=0):
     """Verify one photograph.  Returns (kerf.report/1 document, details for the pictures)."""
-    placements = check_job(job_doc, job_name)
-    tol = tolerances_of(job_doc)
+    check_camera(camera_doc, camera_name)   # again: `kerf run` and API callers pass the profile straight in
+    grid = view_grid(camera_doc, mm_per_px, camera_name)
+    placements = check_job(job_doc, job_name, view_area(camera_doc))
+    tol = tolerances_of(job_doc, job_name)
+    kerf = kerf_of(job_doc, job_name)
     gray = to_gray(image, image_name)
     check_size(gray, camera_doc, image_name, camera_name)
     reg = markers.register_bed(gray, camera_doc, image_name)
-    grid = view_grid(camera_doc, mm_per_px)
     ortho = rectify.ortho(gray, grid, camera_doc, reg["H"])
     comps, labels, binary, levels = material_regions(ortho, camera_doc, grid)
     assignment, sheet = match_components(placements, comps)
@@ -259,7 +241,7 @@ def inspect(image, job_doc, camera_doc, image_name="image", job_name="job", came
             entry, details["pieces"][str(p["piece"])] = measure.piece_result(p, c["rings"], c["polygon"], tol, seed=seed)
             problems += [{"kind": "out-of-tolerance", "piece": entry["piece"], "message": r} for r in entry["reasons"]]
         else:
-            entry, problem = unmatched_entry(p, binary, labels, comps, sheet, kerf_of(job_doc), grid)
+            entry, problem = unmatched_entry(p, binary, labels, comps, sheet, kerf, grid)
             problems.append(problem)
         pieces.append(entry)
     fragments, scrap = leftovers(comps, set(assignment.values()), sheet, placements)

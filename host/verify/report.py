@@ -164,7 +164,9 @@ def write_report_html(path, image, report, details, camera_doc, annotated=None):
     crop_names = {}
     for piece, crop in piece_crops(annotated, report, details, camera_doc).items():
         safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in piece)
-        name = f"{path.stem}-{safe}.png"
+        name, n = f"{path.stem}-{safe}.png", 1
+        while name in crop_names.values():   # ids alike once made safe ("a b", "a_b") must not share a picture
+            name, n = f"{path.stem}-{safe}-{n}.png", n + 1
         atomic_write(path.with_name(name), png_bytes(crop))
         crop_names[piece] = name
     atomic_write(path, html_page(report, over_name, crop_names))

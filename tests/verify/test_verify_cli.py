@@ -88,9 +88,9 @@ def test_too_few_markers_names_the_ones_found(run_kerf, files, tmp_path):
 
 def test_job_that_does_not_match_the_image(run_kerf, files, tmp_path):
     job = json.loads((files["job"]).read_text())
-    for p in job["placements"]:   # pieces three times as large: nothing in the photo is like them
-        p["outline"] = [[3 * x - 100, 3 * y - 100] for x, y in p["outline"]]
-        p["holes"] = [[[3 * x - 100, 3 * y - 100] for x, y in h] for h in p["holes"]]
+    # a piece where the photograph shows the bare bed, beside the sheet (pieces off the camera's view
+    # are refused before the photograph is looked at: test_verify_bad_input.py)
+    job["placements"] = [{"piece": "elsewhere", "outline": [[15, 60], [25, 60], [25, 80], [15, 80]], "holes": []}]
     (tmp_path / "other.job.json").write_text(json.dumps(job))
     err = _bad(run_kerf, tmp_path, files["photo"], "--job", tmp_path / "other.job.json")
     assert "other.job.json" in err and "does not match" in err
