@@ -16,7 +16,7 @@ from shapely import set_precision, simplify
 
 from host.errors import InputError
 from host.fileio import check_format, read_json
-from host.pieces import piece, pieces_doc, validate_pieces
+from host.pieces import piece, piece_id, piece_rings, pieces_doc, validate_pieces
 
 FAMILIES = ("kerf.pieces", "kerf.lattice-dissection", "kerf.approx-dissection")
 INCH = 25.4
@@ -48,7 +48,31 @@ def read_parts(path, cell_size=None, repair=False, tolerance=0.02):
     parts = doc["pieces"]
     if doc.get("units", "mm") == "in":
         parts = [scale_part(p, INCH) for p in parts]
+    for i, p in enumerate(parts):
+        for place, ring in _named_rings(p, i, drawn=family is None):
+            _check_size(ring, place, path, tolerance)
     return parts
+
+
+def _named_rings(p, i, drawn):
+    """(place, ring) of a part's outline and holes, named as its file names them: a drawing's contours have no
+    index, so by position, as gcode.vector names them."""
+    rings = [("outline", p["outline"]), *((f"holes[{k}]", h) for k, h in enumerate(p.get("holes") or []))]
+    for name, ring in rings:
+        if drawn:
+            yield f"contour near ({ring[0][0]:.2f}, {ring[0][1]:.2f})", ring
+        else:
+            yield f"pieces[{i}].{name} (id {p.get('id', i)})", ring
+
+
+def _check_size(ring, place, path, tolerance):
+    """Refuse a ring that fits in a square of the flattening tolerance: curves are only followed that closely, and
+    the placed contours are rounded to 1e-6 mm, so such a ring collapses to too few points to cut."""
+    xs, ys = zip(*ring)
+    across = max(max(xs) - min(xs), max(ys) - min(ys))
+    if across < tolerance:
+        raise InputError(path, place,
+                         f"is {across:.3g} mm across, smaller than the {tolerance:g} mm flattening tolerance")
 
 
 def scale_part(p, k):
@@ -59,26 +83,45 @@ def scale_part(p, k):
     return q
 
 
+def _label_id(v, path, place):
+    """One element's piece id: an integer, -1 for an empty element (CONTRACTS §3)."""
+    if isinstance(v, bool) or not isinstance(v, int) or v < -1:
+        raise InputError(path, place, f"expected a piece id (0, 1, …) or -1 for empty, got {v!r}")
+    return v
+
+
+def _label_rows(figures, path):
+    """The first figure's label rows: a non-empty list of lists, all of one length (a ragged row has no
+    place on the lattice: piece_polygons counts rows from the top and cells from the left)."""
+    if not isinstance(figures, list) or not figures:
+        raise InputError(path, "figures", "no figure with labels")
+    if not isinstance(figures[0], dict) or "labels" not in figures[0]:
+        raise InputError(path, "figures[0]", "expected an object with 'labels'")
+    rows = figures[0]["labels"]
+    if not isinstance(rows, list) or not all(isinstance(row, list) for row in rows):
+        raise InputError(path, "figures[0].labels", "expected a list of rows (lists of piece ids)")
+    for r, row in enumerate(rows):
+        if len(row) != len(rows[0]):
+            raise InputError(path, f"figures[0].labels[{r}]", f"has {len(row)} cells, row 0 has {len(rows[0])}")
+    return rows
+
+
 def _label_elements(labels, lattice, path):
     """(index rows, piece ids) of a figure's filled elements: (r, c) cells, or (r, c, t) triangles N,E,S,W."""
     index, ids = [], []
     for r, row in enumerate(labels):
-        if not isinstance(row, list):
-            raise InputError(path, f"figures[0].labels[{r}]", "expected a list")
         for c, v in enumerate(row):
+            place = f"figures[0].labels[{r}][{c}]"
             if lattice == "square":
-                if not isinstance(v, int) or isinstance(v, bool):
-                    raise InputError(path, f"figures[0].labels[{r}][{c}]", f"expected a piece id, got {v!r}")
-                if v >= 0:
-                    index.append((r, c))
-                    ids.append(v)
+                cell = [((r, c), _label_id(v, path, place))]
+            elif isinstance(v, list) and len(v) == 4:
+                cell = [((r, c, t), _label_id(pid, path, f"{place}[{t}]")) for t, pid in enumerate(v)]
             else:
-                if not isinstance(v, list) or len(v) != 4:
-                    raise InputError(path, f"figures[0].labels[{r}][{c}]", "expected 4 ids in N,E,S,W order")
-                for t, pid in enumerate(v):
-                    if pid >= 0:
-                        index.append((r, c, t))
-                        ids.append(pid)
+                raise InputError(path, place, "expected 4 ids in N,E,S,W order")
+            for element, pid in cell:
+                if pid >= 0:
+                    index.append(element)
+                    ids.append(pid)
     return index, ids
 
 
@@ -94,14 +137,12 @@ def lattice_pieces(doc, path, cell_size):
                          "(square or triangle lattices)")
     if lattice not in ("square", "triangle"):
         raise InputError(path, "lattice", f"unknown lattice {lattice!r}")
-    figures = doc.get("figures")
-    if not isinstance(figures, list) or not figures or "labels" not in figures[0]:
-        raise InputError(path, "figures", "no figure with labels")
     from host.dissect.lattice.output import piece_polygons
 
-    index, ids = _label_elements(figures[0]["labels"], lattice, path)
+    rows = _label_rows(doc.get("figures"), path)
+    index, ids = _label_elements(rows, lattice, path)
     out = []
-    for pid, geom in piece_polygons(lattice, index, ids, len(figures[0]["labels"])).items():
+    for pid, geom in piece_polygons(lattice, index, ids, len(rows)).items():
         merged = set_precision(geom, 1e-9)
         if merged.geom_type != "Polygon":
             raise InputError(path, f"figures[0] piece {pid}", "the piece's cells are not edge-connected")
@@ -132,8 +173,6 @@ def approx_pieces(doc, path):
     for i, p in enumerate(items):
         if not isinstance(p, dict) or "outline" not in p:
             raise InputError(path, f"pieces[{i}]", "a piece needs an 'outline'")
-        try:
-            out.append(piece(f"p{p.get('id', i)}", p["outline"], p.get("holes") or [], label=_letter(i)))
-        except (TypeError, ValueError):
-            raise InputError(path, f"pieces[{i}].outline", "points must be [x, y] number pairs") from None
+        outline, holes = piece_rings(p, path, f"pieces[{i}]")
+        out.append(piece(f"p{piece_id(p, i, path, f'pieces[{i}]')}", outline, holes, label=_letter(i)))
     return pieces_doc(out, source=f"{path.name}: approximate dissection")

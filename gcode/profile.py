@@ -99,6 +99,9 @@ def shipped_materials():
     return sorted(p.stem for p in MATERIAL_DIR.glob("*.toml"))
 
 
+DEFAULT_PROFILE = "grbl-laser"  # the profile of `kerf gcode`, `kerf gcode --check` and recipes that name none
+
+
 def profile_path(name_or_path):
     """A shipped profile name ('grbl-laser') or a path to a TOML file -> Path."""
     s = str(name_or_path)
@@ -121,10 +124,16 @@ def material_path(name_or_path, where):
     return p
 
 
+# true or false, not a string that reads as either ("no" had turned laser mode on)
+BOOLEANS = {("tool", "laser_mode"), ("material", "air_assist"), ("material", "coolant")}
+
+
 def _check_number(path, table, key, value):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(path, f"[{table}] {key}", f"expected a number, got {value!r}")
     lo, hi = RANGES[(table, key)]
+    if isinstance(lo, int) and isinstance(hi, int) and value != int(value):  # counts: 2.5 passes had cut 2
+        raise InputError(path, f"[{table}] {key}", f"expected a whole number, got {value!r}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         raise InputError(path, f"[{table}] {key}", f"value {value} out of range [{lo}, {hi}]")
 
@@ -133,6 +142,10 @@ def _check_ranges(doc, path):
     for (table, key) in RANGES:
         if key in doc.get(table, {}):
             _check_number(path, table, key, doc[table][key])
+    for table, key in BOOLEANS:
+        value = doc.get(table, {}).get(key)
+        if value is not None and not isinstance(value, bool):
+            raise InputError(path, f"[{table}] {key}", f"expected true or false, got {value!r}")
 
 
 def _pair(path, place, value, lo=0.0, hi=100000.0):

@@ -68,18 +68,7 @@ def group_contours(rings, engraves, path, repair=False, repair_hint=REPAIR_HINT)
     `repair_hint` ends the message on a self-intersecting outline (empty where the command has no --repair)."""
     if not rings:
         raise InputError(path, None, "empty document: no closed contour to cut")
-    polys = []
-    for r in rings:
-        poly = Polygon(r)
-        if not poly.is_valid:
-            where = explain_validity(poly)
-            if not repair:
-                raise InputError(path, f"contour near ({r[0][0]:.2f}, {r[0][1]:.2f})",
-                                 f"self-intersecting outline: {where}{repair_hint}")
-            fixed = make_valid(poly)
-            parts = [g for g in getattr(fixed, "geoms", [fixed]) if g.geom_type == "Polygon"]
-            poly = max(parts, key=lambda g: g.area)
-        polys.append(Polygon(poly.exterior))
+    polys = [_contour_polygon(r, path, repair, repair_hint) for r in rings]
     order = sorted(range(len(polys)), key=lambda i: -polys[i].area)
     depth, parent = {}, {}
     for n, i in enumerate(order):
@@ -94,6 +83,9 @@ def group_contours(rings, engraves, path, repair=False, repair_hint=REPAIR_HINT)
             holes[parent[i]].append(i)
     engr = {i: [] for i in outlines}
     for line in engraves:
+        if len(line) < 2:  # kerf.pieces/1 needs two points: named here, where its place in the drawing is known
+            raise InputError(path, f"engraving at ({line[0][0]:.2f}, {line[0][1]:.2f})",
+                             "has zero length: nothing to engrave")
         p = Point(*line[0])
         owner = [i for i in outlines if polys[i].contains(p)]
         if not owner:
@@ -104,6 +96,24 @@ def group_contours(rings, engraves, path, repair=False, repair_hint=REPAIR_HINT)
         out.append(piece(f"p{k}", polys[i].exterior.coords, [polys[h].exterior.coords for h in holes[i]],
                          [np.asarray(e).tolist() for e in engr[i]], label=None))
     return out
+
+
+def _contour_polygon(ring, path, repair, repair_hint):
+    """The polygon of one closed contour (its exterior; with `repair`, the largest part of a self-intersecting one).
+
+    A contour enclosing no area (its points on one line) is refused whether or not --repair is given:
+    make_valid turns it into lines only, so there is no part to cut and nothing to repair it into."""
+    poly = Polygon(ring)
+    if poly.is_valid:
+        return Polygon(poly.exterior)
+    where = f"contour near ({ring[0][0]:.2f}, {ring[0][1]:.2f})"
+    fixed = make_valid(poly)
+    parts = [g for g in getattr(fixed, "geoms", [fixed]) if g.geom_type == "Polygon" and g.area > 0]
+    if not parts:
+        raise InputError(path, where, "encloses no area (its points lie on one line)")
+    if not repair:
+        raise InputError(path, where, f"self-intersecting outline: {explain_validity(poly)}{repair_hint}")
+    return Polygon(max(parts, key=lambda g: g.area).exterior)
 
 
 def _check_open(open_lines, path, what):
@@ -229,6 +239,20 @@ def _dxf_entities(msp):
             yield e
 
 
+DXF_CONTOURS = {"LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "SPLINE", "ELLIPSE"}
+
+
+def _refuse_dxf_mesh(e, path):
+    """A POLYLINE that is a polyface or polygon mesh is a 3D surface, not a contour (ezdxf's make_path refuses it
+    with a TypeError): one line naming the entity by its handle and layer."""
+    if e.dxftype() == "POLYLINE" and (e.is_poly_face_mesh or e.is_polygon_mesh):
+        kind = "polyface mesh" if e.is_poly_face_mesh else "polygon mesh"
+        handle = e.dxf.get("handle")
+        name = f"entity {handle}" if handle else "entity in a block reference"
+        raise InputError(path, f"POLYLINE {name} on layer {e.dxf.get('layer', '0')!r}",
+                         f"a {kind} (a 3D surface) is not supported: draw the outline as a 2D polyline")
+
+
 def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     import ezdxf
     from ezdxf import path as dxfpath
@@ -245,11 +269,10 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         raise InputError(path, "$INSUNITS", f"unknown units code {units} (kerf reads 0, 1, 2, 4, 5, 6)")
     k = DXF_UNITS[units]
     closed_rings, open_lines, engraves = [], [], []
-    supported = {"LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "SPLINE", "ELLIPSE"}
     for e in _dxf_entities(doc.modelspace()):
-        kind = e.dxftype()
-        if kind not in supported:
+        if e.dxftype() not in DXF_CONTOURS:
             continue
+        _refuse_dxf_mesh(e, path)
         eng = "engrave" in str(e.dxf.get("layer", "")).lower() or e.dxf.get("color", 256) == 5
         p = dxfpath.make_path(e)
         for sub in p.sub_paths():

@@ -5,12 +5,10 @@ Every room that produces pieces (lattice, approximate, planar) writes them throu
 orientation (outlines counter-clockwise, holes clockwise, first point not repeated)
 and validation live in one place.
 """
-import math
-
 from shapely.geometry import LinearRing, Polygon
 
 from host.errors import InputError
-from host.fileio import check_format, read_json
+from host.fileio import check_format, finite_number, read_json
 
 FORMAT = "kerf.pieces/1"
 
@@ -59,6 +57,57 @@ def repair_piece(p):
     return out
 
 
+def json_point(value, path, place):
+    """An [x, y] point of a JSON document as two finite floats; anything else is an InputError at `place`."""
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise InputError(path, place, "expected an [x, y] point of two numbers")
+    return finite_number(value[0], path, place), finite_number(value[1], path, place)
+
+
+def json_points(value, path, place, fewest):
+    """A JSON list of at least `fewest` [x, y] points as (x, y) float pairs; a bad point is named by its index."""
+    if not isinstance(value, list):
+        raise InputError(path, place, "expected a list of [x, y] points")
+    pts = [json_point(v, path, f"{place}[{k}]") for k, v in enumerate(value)]
+    if len(pts) < fewest:
+        raise InputError(path, place, f"needs at least {fewest} points, has {len(pts)}")
+    return pts
+
+
+def _json_list(p, key, path, where):
+    """p[key] as a list (absent or null: empty)."""
+    value = p.get(key)
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise InputError(path, f"{where}.{key}", f"expected a list, got {type(value).__name__}")
+    return value
+
+
+def piece_id(p, i, path, where):
+    """A JSON piece's id as text (its index when absent).  Strings or integers only: a list or an object has no
+    one spelling to name the piece by (and cannot be a key of the job's tables)."""
+    pid = p.get("id", i)
+    if isinstance(pid, bool) or not isinstance(pid, (str, int)):
+        raise InputError(path, f"{where}.id", f"expected a string or an integer, got {type(pid).__name__}")
+    return str(pid)
+
+
+def piece_rings(p, path, where):
+    """(outline, holes) of a JSON piece object as lists of (x, y) floats: rings of at least 3 finite points."""
+    outline = json_points(p["outline"], path, f"{where}.outline", 3)
+    holes = [json_points(h, path, f"{where}.holes[{k}]", 3) for k, h in enumerate(_json_list(p, "holes", path, where))]
+    return outline, holes
+
+
+def _check_marks(p, path, where):
+    """engrave: polylines of at least 2 finite points; label: text (it is printed on the previews)."""
+    for k, line in enumerate(_json_list(p, "engrave", path, where)):
+        json_points(line, path, f"{where}.engrave[{k}]", 2)
+    if p.get("label") is not None and not isinstance(p["label"], str):
+        raise InputError(path, f"{where}.label", f"expected a string, got {type(p['label']).__name__}")
+
+
 def validate_pieces(doc, path, repair=False):
     """Check a kerf.pieces/1 document; raise InputError naming the piece and the problem.
 
@@ -74,19 +123,12 @@ def validate_pieces(doc, path, repair=False):
         where = f"pieces[{i}]"
         if not isinstance(p, dict) or "outline" not in p:
             raise InputError(path, where, "a piece needs an 'outline'")
-        pid = str(p.get("id", i))
+        pid = piece_id(p, i, path, where)
         if pid in seen:
             raise InputError(path, where, f"duplicate piece id {pid!r}")
         seen.add(pid)
-        for name, ring in [("outline", p["outline"]), *((f"holes[{k}]", h) for k, h in enumerate(p.get("holes") or []))]:
-            try:
-                pts = [(float(x), float(y)) for x, y in ring]
-            except (TypeError, ValueError):
-                raise InputError(path, f"{where}.{name}", "points must be [x, y] number pairs") from None
-            if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in pts):
-                raise InputError(path, f"{where}.{name}", "non-finite coordinate")
-            if len(pts) < 3:
-                raise InputError(path, f"{where}.{name}", f"needs at least 3 points, has {len(pts)}")
+        piece_rings(p, path, where)
+        _check_marks(p, path, where)
         poly = polygon(p)
         if not poly.is_valid:
             fixed = repair_piece(p) if repair else None

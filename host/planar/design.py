@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 
 from host.errors import InputError
-from host.fileio import read_format
-from host.planar.geometry import make_piece, plane_frame, recentre, section_piece, to_2d, unit
+from host.fileio import finite_number, read_format
+from host.planar.geometry import (make_piece, piece_outline_3d, plane_frame, recentre, section_piece, to_2d,
+                                  unit)
 
 FORMAT = "kerf.planar-design/1"
 
@@ -28,27 +29,55 @@ def load_mesh(path, design_file=None, place="volume"):
 
 
 def _vec3(v, path, place):
-    try:
-        a = np.array([float(x) for x in v], float)
-    except (TypeError, ValueError):
-        raise InputError(path, place, "expected three numbers [x, y, z]") from None
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise InputError(path, place, "expected three finite numbers [x, y, z]")
-    return a
+    if not isinstance(v, list) or len(v) != 3:
+        raise InputError(path, place, "expected three numbers [x, y, z]")
+    return np.array([finite_number(x, path, place) for x in v], float)
 
 
 def _positive(doc, key, path, default=None, lo=0.0, hi=None, strict=True):
     v = doc.get(key, default)
     if v is None:
         raise InputError(path, key, "missing")
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        raise InputError(path, key, f"expected a number, got {v!r}") from None
-    if not math.isfinite(v) or (v <= lo if strict else v < lo) or (hi is not None and v >= hi):
+    v = finite_number(v, path, key)
+    if (v <= lo if strict else v < lo) or (hi is not None and v >= hi):
         rng = f"> {lo}" if strict else f">= {lo}"
         raise InputError(path, key, f"{v} out of range (must be {rng}" + (f" and < {hi})" if hi is not None else ")"))
     return v
+
+
+def _weight(pl, path, where):
+    w = finite_number(pl.get("weight", 1.0), path, f"{where}.weight")
+    if w <= 0:
+        raise InputError(path, f"{where}.weight", f"expected a positive number, got {w:g}")
+    return w
+
+
+def _check_thickness(sigma, pieces, path):
+    """Refuse a thickness not smaller than the design: every slit is a thickness wide, so slits as wide as the
+    pieces cut them away entirely (thickness 1e6 gave stencils with million-millimetre slits and no error)."""
+    extent = max(max(np.ptp(np.asarray(p["poly"].exterior.coords), axis=0)) for p in pieces)
+    if sigma >= extent:
+        raise InputError(path, "thickness", f"{sigma:g} mm is not smaller than the design ({extent:.3g} mm across): "
+                         "its slits would be wider than the pieces")
+
+
+def _coincide(a, b, tol=1e-6):
+    """Whether two pieces lie in one plane and overlap there.  Coplanar pieces that do not overlap (two separate
+    outlines in one plane) are allowed; overlapping ones are one piece twice, and slit into each other everywhere."""
+    if np.linalg.norm(np.cross(a["normal"], b["normal"])) > tol or abs((b["point"] - a["point"]) @ a["normal"]) > tol:
+        return False
+    from shapely.geometry import Polygon
+
+    b_in_a = Polygon(to_2d(a, piece_outline_3d(b)))
+    return b_in_a.is_valid and b_in_a.intersection(a["poly"]).area > tol * a["poly"].area
+
+
+def _check_distinct_planes(pieces, path):
+    for j, b in enumerate(pieces):
+        for i, a in enumerate(pieces[:j]):
+            if _coincide(a, b):
+                raise InputError(path, f"planes[{i}] and planes[{j}]", "the two planes coincide (same plane, "
+                                 "overlapping pieces): give each plane once")
 
 
 def read_design(path):
@@ -78,15 +107,15 @@ def read_design(path):
         if np.linalg.norm(n) < 1e-9:
             raise InputError(path, f"{where}.normal", "degenerate normal (zero length)")
         c = _vec3(pl["point"], path, f"{where}.point")
-        w = pl.get("weight", 1.0)
-        if not isinstance(w, (int, float)) or not math.isfinite(w) or w <= 0:
-            raise InputError(path, f"{where}.weight", f"expected a positive number, got {w!r}")
+        w = _weight(pl, path, where)
         if not isinstance(pl.get("fixed", False), bool):
             raise InputError(path, f"{where}.fixed", "expected true or false")
         piece = plane_piece(f"p{k}", n, c, pl.get("outline"), mesh, path, where)
         pieces.append(piece)
         weights.append(w)
         fixed.append(pl.get("fixed", False))
+    _check_thickness(sigma, pieces, path)
+    _check_distinct_planes(pieces, path)
     return {"thickness": sigma, "t_alpha": math.radians(t_alpha_deg), "max_cut_angle_deg": t_alpha_deg,
             "mesh": mesh, "pieces": pieces, "weights": weights, "fixed": fixed, "path": path}
 
@@ -97,11 +126,10 @@ def plane_piece(pid, n, c, outline, mesh, path, where):
     if outline is not None:
         from shapely.geometry import Polygon
 
-        try:
-            pts = np.array([[float(a) for a in p] for p in outline], float)
-        except (TypeError, ValueError):
-            raise InputError(path, f"{where}.outline", "points must be [x, y, z] number triples") from None
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3:
+        if not isinstance(outline, list):
+            raise InputError(path, f"{where}.outline", "expected a list of [x, y, z] points")
+        pts = np.array([_vec3(p, path, f"{where}.outline[{k}]") for k, p in enumerate(outline)], float).reshape(-1, 3)
+        if len(pts) < 3:
             raise InputError(path, f"{where}.outline", "needs at least 3 points [x, y, z]")
         piece = make_piece(pid, n, c)
         off = np.abs((pts - c) @ n).max()

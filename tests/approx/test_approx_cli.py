@@ -191,3 +191,57 @@ def test_drawn_self_intersection_names_no_flag_approx_lacks(run_kerf, tmp_path):
     assert r.returncode == 2 and "self-intersecting" in r.stderr and "bow.svg" in r.stderr
     assert "--repair" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o.json").exists()
+
+
+BIG_INT = 10 ** 400  # written out in full by json.dumps; float() of it raises OverflowError, not ValueError
+
+
+@pytest.mark.parametrize("outline, place, problem", [
+    ([[0, 0], [BIG_INT, 0], [10, 10], [0, 10]], "outline[1]", "finite"),
+    ([["0", "0"], ["10", "0"], ["10", "10"]], "outline[0]", "expected a number"),
+    ([[0, 0], [10, False], [10, 10]], "outline[1]", "expected a number"),
+    ([[0, 0], [1e300, 0], [1e300, 1e300], [0, 1e300]], "outline", "beyond"),   # was int(NaN) in segment_counts
+])
+def test_bad_shape_numbers_are_named(tmp_path, outline, place, problem):
+    with pytest.raises(InputError) as e:
+        read_shape(_shape(tmp_path / "s.json", outline))
+    assert e.value.place == place and problem in e.value.problem, e.value.line()
+
+
+def test_huge_shape_exits_2_without_output(run_kerf, tmp_path):
+    a = _shape(tmp_path / "huge.json", [[0, 0], [1e300, 0], [1e300, 1e300], [0, 1e300]])
+    b = _shape(tmp_path / "b.json", BAR)
+    out = tmp_path / "o.json"
+    r = run_kerf("dissect", "approx", a, b, "--pieces", "2", "-o", out)
+    assert r.returncode == 2 and "huge.json: outline:" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("region, place", [
+    ({"circle": [BIG_INT, 5, 2]}, "regions[0].circle[0]"),
+    ({"circle": [5, 5, float("inf")]}, "regions[0].circle[2]"),
+    ({"circle": [5, 5, -2]}, "regions[0].circle[2]"),
+    ({"circle": [5, 5]}, "regions[0].circle"),
+    ({"circle": [5, 5, 2], "weight": "nan"}, "regions[0].weight"),
+    ({"circle": [5, 5, 2], "weight": True}, "regions[0].weight"),
+    ({"circle": [5, 5, 2], "target": "x"}, "regions[0].target"),
+    ({"polygon": [[0, 0], [BIG_INT, 0], [0, 5]]}, "regions[0].polygon[1]"),
+    ({"polygon": [[0, 0], [5, 0]]}, "regions[0].polygon"),
+])
+def test_bad_weight_regions_are_named(tmp_path, region, place):
+    from host.dissect.approx.cli import _read_weights
+
+    w = tmp_path / "w.json"
+    w.write_text(json.dumps({"format": "kerf.approx-weights/1", "regions": [region]}))
+    with pytest.raises(InputError) as e:
+        _read_weights(w)
+    assert e.value.place == place, e.value.line()
+
+
+def test_good_weight_regions_are_read(tmp_path):
+    from host.dissect.approx.cli import _read_weights
+
+    regions = [{"circle": [5, 5, 2], "weight": 10, "target": 1}, {"polygon": [[0, 0], [5, 0], [0, 5]]}]
+    w = tmp_path / "w.json"
+    w.write_text(json.dumps({"format": "kerf.approx-weights/1", "regions": regions}))
+    assert _read_weights(w)["regions"] == regions

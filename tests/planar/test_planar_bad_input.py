@@ -21,7 +21,7 @@ def design(tmp_path, planes, **extra):
     ([{"normal": [0, 0, 0], "point": [0, 0, 0]}, {"normal": [0, 1, 0], "point": [0, 0, 0]}],
      "planes[0].normal", "degenerate normal"),
     ([{"normal": [1, 0, 0], "point": [0, 0, 0]}, {"normal": [0, 1, "x"], "point": [0, 0, 0]}],
-     "planes[1].normal", "three"),
+     "planes[1].normal", "expected a number, got 'x'"),
 ])
 def test_bad_planes(run_kerf, tmp_path, planes, place, words):
     p = design(tmp_path, planes)
@@ -64,3 +64,54 @@ def test_wrong_format_and_missing_mesh(run_kerf, tmp_path):
     p = design(tmp_path, [{"normal": [1, 0, 0], "point": [0, 0, 0]}], volume="nope.stl")
     r = run_kerf("planar", p, "-o", tmp_path / "o")
     assert r.returncode == 2 and "volume" in r.stderr and "not found" in r.stderr
+
+
+CRATE = [{"normal": [1, 0, 0], "point": [x, 0, 0]} for x in (-30, 0, 30)] + \
+        [{"normal": [0, 1, 0], "point": [0, y, 0]} for y in (-22.5, 0, 22.5)]
+SQUARE_IN_Z0 = [[-10, -10, 0], [10, -10, 0], [10, 10, 0], [-10, 10, 0]]
+
+
+def _changed(planes, k, **fields):
+    return [dict(pl, **fields) if i == k else pl for i, pl in enumerate(planes)]
+
+
+@pytest.mark.parametrize("planes, extra, place, words", [
+    (_changed(CRATE, 0, normal=[10 ** 400, 0, 0]), {}, "planes[0].normal", "finite"),   # OverflowError before
+    (_changed(CRATE, 1, weight=True), {}, "planes[1].weight", "expected a number"),
+    (_changed(CRATE, 1, weight=10 ** 400), {}, "planes[1].weight", "finite"),
+    ([{"normal": [0, 0, 1], "point": [0, 0, 0], "outline": [[float("nan"), -10, 0], *SQUARE_IN_Z0[1:]]}],
+     {"volume": None}, "planes[0].outline[0]", "finite"),
+    ([{"normal": [0, 0, 1], "point": [0, 0, 0], "outline": [[-10, -10, "0"], *SQUARE_IN_Z0[1:]]}],
+     {"volume": None}, "planes[0].outline[0]", "expected a number"),
+    (CRATE, {"thickness": "3"}, "thickness", "expected a number"),
+    (CRATE, {"thickness": True}, "thickness", "expected a number"),
+    (CRATE, {"thickness": 10 ** 400}, "thickness", "finite"),
+    (CRATE, {"thickness": 1e6}, "thickness", "not smaller than the design"),
+    (CRATE + [CRATE[0]], {}, "planes[0] and planes[6]", "coincide"),
+    (CRATE + [dict(CRATE[4], normal=[0, -2, 0])], {}, "planes[4] and planes[6]", "coincide"),  # flipped, scaled
+])
+def test_bad_design_values_are_named(tmp_path, planes, extra, place, words):
+    from host.errors import InputError
+    from host.planar.design import read_design
+
+    with pytest.raises(InputError) as e:
+        read_design(design(tmp_path, planes, **extra))
+    assert e.value.place == place and words in e.value.problem, e.value.line()
+
+
+def test_coplanar_pieces_that_do_not_overlap_are_allowed(tmp_path):
+    from host.planar.design import read_design
+
+    apart = [[x + 30, y, z] for x, y, z in SQUARE_IN_Z0]
+    planes = [{"normal": [0, 0, 1], "point": [0, 0, 0], "outline": SQUARE_IN_Z0},
+              {"normal": [0, 0, 1], "point": [30, 0, 0], "outline": apart}]
+    d = read_design(design(tmp_path, planes, volume=None, thickness=19.0))
+    assert len(d["pieces"]) == 2 and d["thickness"] == 19.0
+
+
+def test_duplicated_plane_exits_2_without_output(run_kerf, tmp_path):
+    p = design(tmp_path, CRATE + [CRATE[0]])
+    out = tmp_path / "out"
+    r = run_kerf("planar", p, "-o", out)
+    assert r.returncode == 2 and "planes[0] and planes[6]" in r.stderr and "\n" not in r.stderr.strip(), r.stderr
+    assert not out.exists()

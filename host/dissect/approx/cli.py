@@ -1,7 +1,12 @@
 """`kerf dissect approx A B [C …] --pieces K -o OUT.json`: approximate dissection (Duncan et al. 2017)."""
 import sys
 
-from host.argtypes import nonneg_float, positive_float, positive_int
+from host.argtypes import at_most, nonneg_float, nonneg_int, positive_float, positive_int
+
+# the largest search resolution and refinement the command accepts: eq. 1 at 1 000 segments × 1 000 had nlopt
+# allocate until it crashed; 96 × 2 is the default, ×8 is already finer than any outline here is drawn
+MAX_SEGMENTS = 1024
+MAX_REFINE_FACTOR = 8
 
 
 def register(subparsers):
@@ -11,7 +16,7 @@ def register(subparsers):
                    help="two or more SVG, DXF or kerf.shape/1 JSON files (one arrangement each)")
     p.add_argument("--pieces", "-k", type=int, required=True, metavar="K", help="number of pieces")
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="kerf.approx-dissection/1 output")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--workers", type=positive_int, default=1, help="processes expanding the search tree")
     p.add_argument("--time-limit", type=positive_float, default=540.0, metavar="S",
                    help="time limit of the whole run in seconds (search and refinement)")
@@ -20,11 +25,11 @@ def register(subparsers):
     p.add_argument("--pieces-out", metavar="PIECES.json", help="also write the pieces as kerf.pieces/1")
     p.add_argument("--kerf", type=nonneg_float, default=0.2, metavar="MM",
                    help="kerf width; no piece may have a sliver thinner than 3 kerf widths (default 0.2)")
-    p.add_argument("--segments", type=positive_int, default=None,
+    p.add_argument("--segments", type=at_most(positive_int, MAX_SEGMENTS), default=None,
                    help="boundary segments (all shapes together) in the search; default 96 (curved outlines also try "
                         "88-104 when 96 gives no exact partition), or up to 128 to make straight-edged polygons' "
                         "edges whole numbers of segments")
-    p.add_argument("--refine-factor", type=positive_int, default=2, help="final resolution as a multiple of the search's")
+    p.add_argument("--refine-factor", type=at_most(positive_int, MAX_REFINE_FACTOR), default=2, help="final resolution as a multiple of the search's")
     p.add_argument("--interval-min", type=positive_int, default=None, metavar="SEG", help="minimum interval length (segments)")
     p.add_argument("--interval-max", type=positive_int, default=None, metavar="SEG", help="maximum interval length (segments)")
     p.add_argument("--correspondence-sets", type=positive_int, default=4, help="how many best partitions (eq. 2) to search")
@@ -43,25 +48,40 @@ def _read_weights(path):
     if not isinstance(regions, list):
         raise InputError(path, "regions", "expected a list")
     for i, r in enumerate(regions):
-        if not isinstance(r, dict) or ("polygon" not in r and "circle" not in r):
-            raise InputError(path, f"regions[{i}]", "a region needs 'polygon' [[x, y], …] or 'circle' [x, y, r]")
-        try:
-            float(r.get("weight", 1.0))
-            if "polygon" in r:
-                if len([(float(x), float(y)) for x, y in r["polygon"]]) < 3:
-                    raise ValueError
-            else:
-                cx, cy, rad = map(float, r["circle"])
-        except (TypeError, ValueError):
-            raise InputError(path, f"regions[{i}]", "malformed region") from None
+        _check_weight_region(r, path, f"regions[{i}]")
     return doc
+
+
+def _check_weight_region(r, path, where):
+    """One painted region: a polygon of at least 3 finite points or a circle [x, y, r] of positive radius, and a
+    finite weight; the bad number is named (e.g. regions[0].circle[2])."""
+    from host.errors import InputError
+    from host.fileio import finite_number
+    from host.pieces import json_points
+
+    if not isinstance(r, dict) or ("polygon" not in r and "circle" not in r):
+        raise InputError(path, where, "a region needs 'polygon' [[x, y], …] or 'circle' [x, y, r]")
+    finite_number(r.get("weight", 1.0), path, f"{where}.weight")
+    target = r.get("target", 0)
+    if isinstance(target, bool) or not isinstance(target, int) or target < 0:
+        raise InputError(path, f"{where}.target", f"expected the index of a shape (0, 1, …), got {target!r}")
+    if "polygon" in r:
+        json_points(r["polygon"], path, f"{where}.polygon", 3)
+        return
+    circle = r["circle"]
+    if not isinstance(circle, list) or len(circle) != 3:
+        raise InputError(path, f"{where}.circle", "expected [x, y, r]")
+    _, _, radius = [finite_number(v, path, f"{where}.circle[{k}]") for k, v in enumerate(circle)]
+    if radius <= 0:
+        raise InputError(path, f"{where}.circle[2]", f"radius must be positive, got {radius:g}")
 
 
 def run(args):
     from pathlib import Path
 
     from host.dissect.approx.dissect import dissect
-    from host.dissect.approx.output import write_outputs
+    from host.dissect.approx.output import output_paths, write_outputs
+    from host.fileio import check_outputs
     from host.dissect.approx.shapes import read_shape
     from host.errors import InputError
 
@@ -71,6 +91,10 @@ def run(args):
         raise InputError(None, "SHAPE", "at least two shapes are needed")
     if args.workers < 1:
         raise InputError(None, "--workers", "must be at least 1")
+    if args.interval_min and args.interval_max and args.interval_min > args.interval_max:
+        raise InputError(None, "--interval-min", f"{args.interval_min} is above --interval-max {args.interval_max}")
+    check_outputs(output_paths(Path(args.output), args.pieces_out, not args.no_pictures),
+                  inputs=[*args.shapes, args.weights])
     shapes = [read_shape(p) for p in args.shapes]
     weights = _read_weights(args.weights) if args.weights else None
     log = (lambda m: print(m, file=sys.stderr)) if args.verbose else None

@@ -12,10 +12,15 @@ from shapely.validation import explain_validity
 from gcode.vector import read_dxf, read_svg
 from host.errors import InputError
 from host.fileio import check_format, read_json
+from host.pieces import json_points
 
 SHAPE_FORMAT = "kerf.shape/1"
 
 
+# The search squares lengths and areas and compares areas of areas: coordinates of 1e150 already overflow to
+# inf and NaN (segment_counts' int(NaN)).  1e9 mm, a thousand kilometres, is beyond any sheet and keeps every
+# such product finite with room to spare.
+LARGEST_COORDINATE_MM = 1e9
 DRAWING_TOLERANCE = 0.02  # mm: how far a flattened curve of an SVG or DXF drawing may stray from it
 
 
@@ -41,10 +46,7 @@ def _shape_from_json(path):
     check_format(doc, path, "kerf.shape")
     if "outline" not in doc:
         raise InputError(path, "outline", "missing")
-    try:
-        outline = np.array([[float(x), float(y)] for x, y in doc["outline"]], float)
-    except (TypeError, ValueError):
-        raise InputError(path, "outline", "points must be [x, y] number pairs") from None
+    outline = np.array(json_points(doc["outline"], path, "outline", 0), float).reshape(-1, 2)
     if doc.get("holes"):
         raise InputError(path, "holes", "shape has a hole; holes are not supported by approximate dissection")
     return {"name": str(doc.get("name") or Path(path).stem), "outline": outline, "holes": []}
@@ -75,6 +77,9 @@ def check_outline(path, shape):
         raise InputError(path, "outline", f"needs at least 3 points, has {len(pts)}")
     if not np.all(np.isfinite(pts)):
         raise InputError(path, "outline", "non-finite coordinate")
+    if np.abs(pts).max() > LARGEST_COORDINATE_MM:
+        raise InputError(path, "outline", f"coordinate {np.abs(pts).max():.3g} mm is beyond "
+                         f"±{LARGEST_COORDINATE_MM:g} mm")
     poly = Polygon(pts)
     if not poly.is_valid:
         raise InputError(path, "outline", f"self-intersecting or invalid outline: {explain_validity(poly)}")
