@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 from host.errors import InputError
-from host.fileio import atomic_write
+from host.fileio import atomic_write, check_outputs
 from gcode.emit import cut_and_travel_lengths, framing_moves, program_moves, render
 from gcode.estimate import estimate_seconds
 from gcode.geometry import transform_points
@@ -165,6 +165,7 @@ def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, mater
         if frame:
             bounds = _job_bounds(s["contours"])
             outputs.append((nc.with_name(nc.stem + ".frame.nc"), render(framing_moves(bounds, prof), prof)))
+    check_outputs([path for path, _ in outputs], inputs=[pieces_path, prof["source"]])
     for path, data in outputs:
         atomic_write(path, data)
     return sheets[0]["job"]

@@ -217,12 +217,12 @@ def check_program(text, job=None, profile=None):
         return [_finding("syntax", e.line, e.problem)]
     prof = job["profile"] if job else profile
     name, header_passes = header_info(text)
-    if prof is None and name:
+    if prof is None:
+        from gcode.profile import DEFAULT_PROFILE, resolve_profile
         try:
-            from gcode.profile import resolve_profile
-            prof = resolve_profile(name)
-        except Exception:         # an unknown profile name in a comment: check without it
-            prof = None
+            prof = resolve_profile(name or DEFAULT_PROFILE)
+        except Exception:         # an unknown profile name in a comment: the default's bed and rules
+            prof = resolve_profile(DEFAULT_PROFILE)
     laser = (prof["tool"]["kind"] == "laser") if prof else True
     bed = prof["machine"]["bed_mm"] if prof else None
     max_s = prof["tool"].get("max_s") if prof and laser else None

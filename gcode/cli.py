@@ -1,6 +1,8 @@
 """`kerf gcode`: nest pieces on a sheet and write G-code plus the job sidecar; `--check` reads G-code back."""
 import argparse
 
+from host.argtypes import cell_size_mm, nonneg_float, nonneg_int, positive_float, positive_int
+
 
 def _sheet_size(text):
     try:
@@ -33,20 +35,20 @@ def register(subparsers):
     p.add_argument("--material", help="material from the library (or a .toml file) instead of the profile's")
     p.add_argument("--sheet", type=_sheet_size, metavar="WxH[xT]", help="sheet size in mm (default: the profile's)")
     p.add_argument("--sheet-origin", type=_pair, metavar="X,Y", help="sheet's front-left corner on the bed")
-    p.add_argument("--cell-size", type=float, metavar="MM", help="cell side for a lattice dissection input")
+    p.add_argument("--cell-size", type=cell_size_mm, metavar="MM", help="cell side for a lattice dissection input")
     p.add_argument("--no-compensation", action="store_true", help="cut on the nominal outline (no kerf offset)")
     p.add_argument("--repair", action="store_true", help="repair self-intersecting outlines instead of failing")
     p.add_argument("--nest", choices=("nfp", "shelf", "none"), default="nfp", help="nesting: no-fit-polygon "
                    "bottom-left with order search (default), bounding-box rows, or none (keep the pieces where "
                    "they are, in sheet coordinates)")
-    p.add_argument("--rotation-step", type=float, metavar="DEG", help="rotation step for nesting (default 90)")
-    p.add_argument("--spacing", type=float, metavar="MM", help="space between parts (>= kerf)")
-    p.add_argument("--passes", type=int, help="laser passes (overrides the material)")
-    p.add_argument("--bridges", type=int, metavar="N", help="laser bridges per outline")
-    p.add_argument("--tabs", type=int, metavar="N", help="router tabs per outline")
+    p.add_argument("--rotation-step", type=positive_float, metavar="DEG", help="rotation step for nesting (default 90)")
+    p.add_argument("--spacing", type=nonneg_float, metavar="MM", help="space between parts (>= kerf)")
+    p.add_argument("--passes", type=positive_int, help="laser passes (overrides the material)")
+    p.add_argument("--bridges", type=nonneg_int, metavar="N", help="laser bridges per outline")
+    p.add_argument("--tabs", type=nonneg_int, metavar="N", help="router tabs per outline")
     p.add_argument("--direction", choices=("climb", "conventional"), help="cut direction")
-    p.add_argument("--nest-rounds", type=int, metavar="N", help="order-search improvement rounds")
-    p.add_argument("--seed", type=int, default=0, help="seed of the nesting order search")
+    p.add_argument("--nest-rounds", type=nonneg_int, metavar="N", help="order-search improvement rounds")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the nesting order search")
     p.add_argument("--frame", action="store_true", help="also write JOB.frame.nc tracing the job's bounding box")
     p.add_argument("--no-preview", action="store_true", help="do not write JOB.preview.svg/png")
     p.add_argument("--check", action="store_true", help="check the G-code file PIECES instead (laser off on "
@@ -83,13 +85,14 @@ def run(args):
     if not args.output:
         raise InputError(None, "-o", "give the G-code file to write with -o JOB.nc")
     from gcode.api import make_job
+    from gcode.profile import DEFAULT_PROFILE
 
     sheet = {}
     if args.sheet:
         sheet.update(dict(zip(("width", "height", "thickness"), args.sheet)))
     if args.sheet_origin:
         sheet["origin"] = args.sheet_origin
-    job = make_job(args.input, args.profile or "grbl-laser", args.output, sheet=sheet or None,
+    job = make_job(args.input, args.profile or DEFAULT_PROFILE, args.output, sheet=sheet or None,
                    compensate=not args.no_compensation, material=args.material, cell_size=args.cell_size,
                    repair=args.repair, nest_method=args.nest, seed=args.seed, preview=not args.no_preview,
                    frame=args.frame, overrides=_overrides(args))

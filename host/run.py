@@ -6,14 +6,16 @@ Relative paths in a recipe are relative to the recipe file. The outputs of CONTR
 are written into OUTDIR; a recipe with bad input writes nothing.
 """
 import argparse
+import contextlib
+import io
 import json
 import re
-import sys
 import tomllib
 from pathlib import Path
 
-from host.argtypes import nonneg_float, nonneg_int, positive_float, positive_int, sim_speed
-from host.errors import InputError, JobFailed, KerfError, MachineFault
+from gcode.profile import DEFAULT_PROFILE
+from host.argtypes import cell_size_mm, nonneg_float, nonneg_int, positive_float, positive_int, sim_speed
+from host.errors import InputError, JobFailed, MachineFault
 from host.fileio import atomic_dir
 
 
@@ -21,7 +23,7 @@ def register(subparsers):
     p = subparsers.add_parser("run", help="the whole chain: dissect, nest, G-code, send, photograph, verify, report")
     p.add_argument("recipe", help="recipe file (TOML)")
     p.add_argument("-o", "--out", help="output folder (default: out/<recipe name>)")
-    p.add_argument("--seed", type=int, help="override the recipe's seed")
+    p.add_argument("--seed", type=nonneg_int, help="override the recipe's seed")
     p.set_defaults(func=run)
 
 
@@ -38,7 +40,7 @@ RECIPE_KEYS = {
 # what each value must be that no command reads from a command line of its own (the [dissect] numbers are read
 # as their flags would be: _checked); TOML already gives strings, booleans and tables their type
 RECIPE_KINDS = {
-    ("recipe", "name"): "string", ("recipe", "seed"): nonneg_int, ("pieces", "file"): "string",
+    ("recipe", "name"): "name", ("recipe", "seed"): nonneg_int, ("pieces", "file"): "string",
     ("dissect", "method"): "string", ("dissect", "figures"): "strings", ("dissect", "shapes"): "strings",
     ("dissect", "design"): "string", ("dissect", "seed"): nonneg_int,
     ("cut", "profile"): "string", ("cut", "material"): "string", ("cut", "compensate"): "boolean",
@@ -48,9 +50,11 @@ RECIPE_KINDS = {
     ("camera", "profile"): "string", ("camera", "image"): "string", ("camera", "capture"): "string",
 }
 _KIND_TEST = {"string": lambda v: isinstance(v, str) and v != "",
+              # the default OUTDIR is out/<name>: "../../x" had written outside it
+              "name": lambda v: isinstance(v, str) and v not in ("", ".", "..") and not re.search(r"[/\\\0]", v),
               "strings": lambda v: isinstance(v, list) and all(isinstance(x, str) and x != "" for x in v),
               "boolean": lambda v: isinstance(v, bool), "table": lambda v: isinstance(v, dict)}
-_KIND_NAME = {"string": "a non-empty string", "strings": "a list of file names", "boolean": "true or false",
+_KIND_NAME = {"string": "a non-empty string", "name": "a file name without folders", "strings": "a list of file names", "boolean": "true or false",
               "table": "a table"}
 
 
@@ -140,7 +144,7 @@ def read_recipe(path):
         if not Path(doc["pieces"]["file"]).is_file():
             raise InputError(path, "[pieces] file", f"no such file {doc['pieces']['file']}")
     cut = doc.setdefault("cut", {})
-    cut.setdefault("profile", "grbl-laser")
+    cut.setdefault("profile", DEFAULT_PROFILE)
     if cut["profile"].endswith(".toml"):
         cut["profile"] = resolve(cut["profile"])
     if str(cut.get("material", "")).endswith(".toml"):
@@ -154,6 +158,10 @@ def read_recipe(path):
     for key in ("profile", "image"):
         if cam.get(key):
             cam[key] = resolve(cam[key])
+    if cam.get("profile"):
+        from host.verify.profile import read_camera
+
+        read_camera(cam["profile"])  # now, not after the cut
     if not cell["simulated"]:
         if not (cam.get("image") or cam.get("capture")):
             raise InputError(path, "[camera]", "a real cell needs capture = \"command writing {path}\" or image = …")
@@ -186,16 +194,22 @@ def dissect_argv(d, recipe_path, out, seed):
     if method == "lattice":
         if not d.get("figures") or "cell_size_mm" not in d:
             raise InputError(recipe_path, "[dissect]", "method lattice needs figures = [...] and cell_size_mm")
+        if len(d["figures"]) < 2:
+            raise InputError(recipe_path, "[dissect] figures", f"at least two figures are needed, got {len(d['figures'])}")
         argv = ["dissect", "lattice", *d["figures"], "-o", str(out / "dissection.json"),
                 "--pieces-out", str(out / "pieces.json"),
-                "--cell-size", str(_checked(d, "cell_size_mm", positive_float, recipe_path)), *common]
+                "--cell-size", str(_checked(d, "cell_size_mm", cell_size_mm, recipe_path)), *common]
         if "max_pieces" in d:
             argv += ["--max-pieces", str(_checked(d, "max_pieces", positive_int, recipe_path))]
         return argv, out / "pieces.json"
     if method == "approx":
         if not d.get("shapes") or "pieces" not in d:
             raise InputError(recipe_path, "[dissect]", "method approx needs shapes = [...] and pieces = K")
+        if len(d["shapes"]) < 2:
+            raise InputError(recipe_path, "[dissect] shapes", f"at least two shapes are needed, got {len(d['shapes'])}")
         pieces = _checked(d, "pieces", positive_int, recipe_path)
+        if pieces < 2:
+            raise InputError(recipe_path, "[dissect] pieces", f"K must be at least 2, got {pieces}")
         return (["dissect", "approx", *d["shapes"], "--pieces", str(pieces), "-o", str(out / "dissection.json"),
                  "--pieces-out", str(out / "pieces.json"), *common], out / "pieces.json")
     if method == "planar":
@@ -205,15 +219,26 @@ def dissect_argv(d, recipe_path, out, seed):
     raise InputError(recipe_path, "[dissect] method", f"unknown method {method!r} (lattice, approx or planar)")
 
 
-def obtain_pieces(recipe, out, seed):
-    """The kerf.pieces/1 file the job cuts: given by the recipe, or computed by a dissection into OUTDIR."""
+def obtain_pieces(recipe, out, outdir, seed):
+    """The kerf.pieces/1 file the job cuts: given by the recipe, or computed by a dissection into `out` (the
+    temporary folder that becomes `outdir`: what the dissection says names `outdir`, where its files will be)."""
     if "pieces" in recipe:
         return recipe["pieces"]["file"]
     from host.cli import build_parser
 
     argv, pieces = dissect_argv(recipe["dissect"], recipe["_path"], out, seed)
     args = build_parser().parse_args(argv)
-    status = args.func(args)
+    said = io.StringIO()
+    final = lambda text: None if text is None else str(text).replace(str(out), str(outdir))  # noqa: E731
+    try:
+        with contextlib.redirect_stdout(said):
+            status = args.func(args)
+    except InputError as e:
+        raise InputError(final(e.file), e.place, final(e.problem)) from None
+    except (JobFailed, MachineFault) as e:
+        raise type(e)(final(e)) from None
+    finally:
+        print(final(said.getvalue()), end="")
     if status:
         raise JobFailed(f"{recipe['_path']}: the dissection did not succeed (exit {status})")
     return str(pieces)
@@ -239,8 +264,8 @@ def photograph_simulated(recipe, job, out, seed):
 
     cam_doc = camera.default_profile()
     if recipe["camera"].get("profile"):
-        from host.fileio import read_format
-        cam_doc = read_format(recipe["camera"]["profile"], "kerf.camera")
+        from host.verify.profile import read_camera
+        cam_doc = read_camera(recipe["camera"]["profile"])
     image, _truth = photograph_job(job, out / "trace.csv", cam_doc, recipe["cell"].get("scenario"), seed)
     ok, buf = cv2.imencode(".png", image)
     (out / "camera.png").write_bytes(buf.tobytes())
@@ -255,8 +280,8 @@ def cut_on_real_cell(recipe, job_nc, out):
 
     import cv2
 
-    from host.fileio import read_format
     from host.link.send import send_job
+    from host.verify.profile import read_camera
 
     cell, cam = recipe["cell"], recipe["camera"]
     send_job(job_nc, cell["port"], cell.get("baud", 115200))
@@ -271,7 +296,7 @@ def cut_on_real_cell(recipe, job_nc, out):
     image = cv2.imread(str(photo), cv2.IMREAD_GRAYSCALE)
     if image is None:
         raise InputError(photo, None, "cannot read the photograph")
-    cam_doc = read_format(cam["profile"], "kerf.camera")
+    cam_doc = read_camera(cam["profile"])
     (out / "camera.json").write_text(json.dumps(cam_doc, indent=1) + "\n")
     return image, cam_doc
 
@@ -280,32 +305,40 @@ def run(args):
     recipe = read_recipe(args.recipe)
     seed = args.seed if args.seed is not None else int(recipe["recipe"]["seed"])
     outdir = Path(args.out or Path("out") / recipe["recipe"]["name"])
-    failure = None
     with atomic_dir(outdir) as out:
-        pieces = obtain_pieces(recipe, out, seed)
-        from gcode.api import make_job
-
-        cut = recipe["cut"]
-        job = make_job(pieces, cut["profile"], out / "job.nc", material=cut.get("material"),
-                       compensate=cut.get("compensate", True), sheet=cut.get("sheet"))
-        try:
-            if recipe["cell"]["simulated"]:
-                cut_on_simulated_cell(recipe, out / "job.nc", out, seed)
-                image, cam_doc = photograph_simulated(recipe, job, out, seed)
-            else:
-                image, cam_doc = cut_on_real_cell(recipe, out / "job.nc", out)
-            from host.verify import write_outputs
-
-            report = write_outputs(out / "REPORT.json", image, job, cam_doc, html_path=out / "report.html",
-                                   png_path=out / "annotated.png", image_name="camera.png", job_name="job.job.json",
-                                   camera_name="camera.json")
-        except (JobFailed, MachineFault) as e:
-            failure = e  # keep what was written (trace, job) for the post-mortem
+        # a job that ran and failed (the dissection fell short, verification, alarm) keeps what it wrote
+        report, failure = chain(recipe, out, outdir, seed)
     if failure:
         raise failure
     print_summary(report, outdir)
     if not report["pass"]:
         raise JobFailed(f"verification failed: see {outdir / 'report.html'}")
+
+
+def chain(recipe, out, outdir, seed):
+    """Every room of the recipe's job into `out`: (report, None), or (None, the failure) once a room fails."""
+    try:
+        pieces = obtain_pieces(recipe, out, outdir, seed)
+    except JobFailed as e:
+        return None, e
+    from gcode.api import make_job
+
+    cut = recipe["cut"]
+    job = make_job(pieces, cut["profile"], out / "job.nc", material=cut.get("material"),
+                   compensate=cut.get("compensate", True), sheet=cut.get("sheet"))
+    try:
+        if recipe["cell"]["simulated"]:
+            cut_on_simulated_cell(recipe, out / "job.nc", out, seed)
+            image, cam_doc = photograph_simulated(recipe, job, out, seed)
+        else:
+            image, cam_doc = cut_on_real_cell(recipe, out / "job.nc", out)
+        from host.verify import write_outputs
+
+        return write_outputs(out / "REPORT.json", image, job, cam_doc, html_path=out / "report.html",
+                             png_path=out / "annotated.png", image_name="camera.png", job_name="job.job.json",
+                             camera_name="camera.json"), None
+    except (JobFailed, MachineFault) as e:
+        return None, e  # the trace and the job stay for the post-mortem
 
 
 def print_summary(report, outdir):

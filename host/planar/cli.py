@@ -8,6 +8,7 @@ stencils.png and stencils.svg, all at once (nothing is left half-written).  Exit
 (planes missing the volume, degenerate normals, a locked cycle of fixed pieces); exit 1: the method
 ran but found no feasible assembly.
 """
+from host.argtypes import nonneg_float, nonneg_int, positive_float
 
 
 def register(subparsers):
@@ -19,11 +20,11 @@ def register(subparsers):
     p.add_argument("--counts", default="4,4,0", help="grid: slices normal to x,y,z (default 4,4,0)")
     p.add_argument("--spokes", type=int, default=6, help="radial: half-plane spokes around the z axis")
     p.add_argument("--rings", type=int, default=2, help="radial: slices normal to the z axis")
-    p.add_argument("--hub", type=float, default=None, help="radial: spokes start this far from the axis (mm)")
-    p.add_argument("--thickness", type=float, default=3.0, help="generated designs: material thickness σ (mm)")
-    p.add_argument("--max-cut-angle", type=float, default=0.0, help="generated designs: t_α in degrees")
-    p.add_argument("--seed", type=int, default=0, help="seed of the k-means clustering")
-    p.add_argument("--dogbone", type=float, default=0.0, metavar="MM",
+    p.add_argument("--hub", type=nonneg_float, default=None, help="radial: spokes start this far from the axis (mm)")
+    p.add_argument("--thickness", type=positive_float, default=3.0, help="generated designs: material thickness σ (mm)")
+    p.add_argument("--max-cut-angle", type=nonneg_float, default=0.0, help="generated designs: t_α in degrees")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the k-means clustering")
+    p.add_argument("--dogbone", type=nonneg_float, default=0.0, metavar="MM",
                    help="router tool diameter: add dogbone corners to the slits (0: laser, none)")
     p.add_argument("--verbose", action="store_true")
     p.set_defaults(func=run)

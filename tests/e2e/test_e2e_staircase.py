@@ -78,7 +78,8 @@ def test_bad_recipe_exits_2_and_writes_nothing(tmp_path, run_kerf):
 
 
 @pytest.mark.parametrize("line, key", [("time_limit_s = -5", "time_limit_s"), ('workers = "two"', "workers"),
-                                       ("cell_size_mm = 0", "cell_size_mm")])
+                                       ("cell_size_mm = 0", "cell_size_mm"),
+                                       ("cell_size_mm = 1e308", "cell_size_mm")])  # before: a temporary file named
 def test_bad_dissect_number_names_the_recipe_and_key(tmp_path, run_kerf, line, key):
     # before: the usage text of `kerf dissect lattice` (nine lines, neither the recipe nor its key named)
     figures = [str(REPO / "examples" / "lattice" / f) for f in ("staircase-9x4.txt", "staircase-6x6.txt")]
@@ -123,3 +124,17 @@ def test_bad_recipe_value_names_the_recipe_and_key(tmp_path, run_kerf, table, li
     assert r.returncode == 2, r.stdout + r.stderr
     assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"kerf: {bad}: {place}: "), r.stderr
     assert not out.exists()
+
+
+def test_a_dissection_that_falls_short_keeps_its_outputs_and_names_outdir(tmp_path, run_kerf):
+    # one piece cannot make both staircases: the lattice command writes its best and says so; the message had named
+    # kerf run's temporary folder, and the files it named were then deleted with it
+    figures = [str(REPO / "examples" / "lattice" / f) for f in ("staircase-9x4.txt", "staircase-6x6.txt")]
+    rec = tmp_path / "short.toml"
+    rec.write_text('[dissect]\nmethod = "lattice"\nfigures = ' + json.dumps(figures)
+                   + "\ncell_size_mm = 10\nmax_pieces = 1\nworkers = 1\ntime_limit_s = 5\n")
+    out = tmp_path / "out"
+    r = run_kerf("run", rec, "-o", out)
+    assert r.returncode == 1 and r.stderr.startswith(f"kerf: {out / 'dissection.json'}: no exact dissection"), r.stderr
+    assert (out / "dissection.json").is_file() and not (out / "job.nc").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -41,6 +41,12 @@ def suggestion_panels(doc):
     return panels
 
 
+def output_paths(out, pieces_out=None, pictures=True):
+    """Every file write_outputs writes (checked before the search: host.fileio.check_outputs)."""
+    pics = [out.with_suffix(".svg"), out.with_suffix(".png"), out.with_name(out.stem + ".suggestions.svg")]
+    return [out, pieces_out, *(pics if pictures else [])]
+
+
 def write_outputs(doc, out, pieces_out=None, pictures=True):
     out = Path(out)
     write_json(out, doc)
@@ -50,9 +56,9 @@ def write_outputs(doc, out, pieces_out=None, pictures=True):
     if pictures:
         from host.fileio import atomic_write
 
+        svg, png, suggestions = output_paths(out)[2:]
         titles = [doc["targets"][a["target"]]["name"] for a in doc["arrangements"]]
         panels = arrangement_panels(doc)
-        atomic_write(out.with_suffix(".svg"), draw.svg(panels, titles=titles))
-        atomic_write(out.with_suffix(".png"), draw.png(panels, titles=titles))
-        sp = suggestion_panels(doc)
-        atomic_write(out.with_name(out.stem + ".suggestions.svg"), draw.svg(sp, titles=titles))
+        atomic_write(svg, draw.svg(panels, titles=titles))
+        atomic_write(png, draw.png(panels, titles=titles))
+        atomic_write(suggestions, draw.svg(suggestion_panels(doc), titles=titles))

@@ -3,7 +3,7 @@ import sys
 from pathlib import Path
 
 from host.errors import JobFailed
-from host.fileio import atomic_dir, atomic_write
+from host.fileio import atomic_dir, atomic_write, check_outputs
 from host.dissect.lattice import output
 from host.dissect.lattice.figures import load_figures
 from host.dissect.lattice.search import Params, make_problem, solve, split_labels
@@ -18,6 +18,9 @@ def params_from_args(args):
 def dissect(args):
     lattice, figures = load_figures(args.figures, args.lattice, args.max_cells)
     out = Path(args.output)
+    pictures = [] if args.no_pictures else [out.with_suffix(".svg"), out.with_suffix(".png")]
+    check_outputs([out, args.pieces_out, args.stl_dir and Path(args.stl_dir) / "p0.stl", *pictures],
+                  inputs=args.figures)
     prob = make_problem(lattice, figures)
     params = params_from_args(args)
     best, stats = solve(prob, params)

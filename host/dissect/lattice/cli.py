@@ -1,9 +1,8 @@
 """`kerf dissect lattice`: exact lattice dissection (Zhou & Wang 2012).
 
 Only argparse-level code at import time; the solver is imported inside `run`."""
-import math
 
-from host.argtypes import nonneg_float, positive_int
+from host.argtypes import cell_size_mm, nonneg_float, nonneg_int, positive_int
 from host.errors import InputError
 
 DEFAULT_MAX_CELLS = 20000
@@ -20,7 +19,7 @@ def register(subparsers):
     p.add_argument("--lattice", choices=("square", "triangle", "cubic"), help="lattice (default: from the files)")
     p.add_argument("--max-pieces", type=positive_int, default=16, metavar="N",
                    help="give up (exit 1) when N pieces are not enough (default 16)")
-    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--seed", type=nonneg_int, default=1, help="random seed (default 1)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes for the random exploration (default: all cores)")
     p.add_argument("--time-limit", type=nonneg_float, default=600.0, metavar="S",
@@ -35,7 +34,7 @@ def register(subparsers):
     p.add_argument("--max-cells", type=positive_int, default=DEFAULT_MAX_CELLS, metavar="N",
                    help=f"largest figure accepted, in lattice elements (default {DEFAULT_MAX_CELLS})")
     p.add_argument("--pieces-out", metavar="FILE", help="also write the pieces as kerf.pieces/1 (needs --cell-size)")
-    p.add_argument("--cell-size", type=float, metavar="MM",
+    p.add_argument("--cell-size", type=cell_size_mm, metavar="MM",
                    help="cell side in mm for --pieces-out and STL (3D: the layer thickness)")
     p.add_argument("--stl-dir", metavar="DIR", help="3D: directory for one STL per piece (default OUT-stl/ with --cell-size)")
     p.add_argument("--no-pictures", action="store_true", help="do not write OUT.svg / OUT.png")
@@ -47,8 +46,6 @@ def check_args(args):
         raise InputError(None, "FIG", "need at least two figures to dissect")
     if args.pieces_out and args.cell_size is None:
         raise InputError(None, "--pieces-out", "needs --cell-size MM")
-    if args.cell_size is not None and not (math.isfinite(args.cell_size) and args.cell_size > 0):
-        raise InputError(None, "--cell-size", f"expected a positive number of mm, got {args.cell_size}")
 
 
 def run(args):
