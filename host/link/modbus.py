@@ -18,20 +18,35 @@ PENDING = 0xFFFF
 STATES = ["Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep"]
 
 
+def _query_int(url, q, key, default, lowest, highest):
+    try:
+        v = int(q.get(key, default))
+    except ValueError:
+        v = None
+    if v is None or not lowest <= v <= highest:
+        raise InputError(url, key, f"expected an integer from {lowest} to {highest}, got {q.get(key)!r}")
+    return v
+
+
 def parse_url(url):
     u = urlparse(url)
     q = {k: v[-1] for k, v in parse_qs(u.query).items()}
-    unit = int(q.get("unit", 1))
+    unit = _query_int(url, q, "unit", 1, 0, 247)  # Modbus addresses 1–247 (0 broadcasts)
     if u.scheme == "rtu":
         if not u.path:
             raise InputError(url, None, "an rtu URL names a serial device: rtu:///dev/ttyUSB0?baud=19200")
         # 8E1 is Modbus RTU's default; a pseudo-terminal has no parity to set
         parity = q.get("parity", "N" if u.path.startswith("/dev/pts/") else "E")
-        return {"kind": "rtu", "port": u.path, "baud": int(q.get("baud", 19200)), "parity": parity, "unit": unit}
+        return {"kind": "rtu", "port": u.path, "baud": _query_int(url, q, "baud", 19200, 50, 4_000_000),
+                "parity": parity, "unit": unit}
     if u.scheme == "tcp":
-        if not u.hostname or not u.port:
+        try:
+            port = u.port
+        except ValueError:  # urllib's own complaint about tcp://host:abc
+            port = None
+        if not u.hostname or not port:
             raise InputError(url, None, "a tcp URL names host and port: tcp://127.0.0.1:502")
-        return {"kind": "tcp", "host": u.hostname, "port": u.port, "unit": unit}
+        return {"kind": "tcp", "host": u.hostname, "port": port, "unit": unit}
     raise InputError(url, None, "unknown Modbus URL scheme (expected rtu:// or tcp://)")
 
 

@@ -11,6 +11,10 @@ from host.errors import InputError
 from host.planar.design import design_doc, grid_planes, load_mesh, radial_planes
 from host.planar.geometry import make_piece, section_polygons, to_3d
 
+# the most planes a generated design may have: every pair is tested for a slit and the orientation solve grows with
+# their square (--counts 1000,1000,0 had run for minutes, and no one assembles 2 000 pieces)
+MAX_PLANES = 64
+
 
 def spoke_outline(mesh, plane, hub, axis=2):
     """A radial spoke: the plane's section kept only farther than `hub` from the axis, on the side of
@@ -46,12 +50,14 @@ def generated_design(args, tmp, out):
             counts = [int(c) for c in args.counts.split(",")]
         except ValueError:
             raise InputError(None, "--counts", f"expected three integers like 4,4,0, got {args.counts!r}") from None
-        if len(counts) != 3 or min(counts) < 0 or sum(counts) < 2:
-            raise InputError(None, "--counts", "expected three non-negative integers with at least two slices")
+        if len(counts) != 3 or min(counts) < 0 or sum(counts) < 2 or sum(counts) > MAX_PLANES:
+            raise InputError(None, "--counts", f"expected three non-negative integers with 2 to {MAX_PLANES} slices "
+                             f"in all, got {args.counts!r}")
         planes = grid_planes(mesh, counts)
     else:
-        if args.spokes < 2 or args.rings < 1:
-            raise InputError(None, "--spokes/--rings", "need at least 2 spokes and 1 ring")
+        if args.spokes < 2 or args.rings < 1 or args.spokes + args.rings > MAX_PLANES:
+            raise InputError(None, "--spokes/--rings", f"need at least 2 spokes and 1 ring, at most {MAX_PLANES} "
+                             "pieces in all")
         lo, hi = mesh.bounds
         hub = args.hub if args.hub is not None else 0.12 * float(min(hi[0] - lo[0], hi[1] - lo[1]))
         planes = radial_planes(mesh, 0, args.rings)

@@ -4,6 +4,7 @@ import subprocess
 import pytest
 
 from hil_sim.firmware import find_firmware
+from host.errors import InputError
 from hil_sim.safety import cut_coverage, violations
 from hil_sim.trace import read_trace
 
@@ -88,3 +89,14 @@ def test_unreachable_modbus_endpoints(tmp_path, run_kerf):
     assert r.returncode == 2 and "refused" in r.stderr
     r = run_kerf("send", job, "--modbus", "ftp://x", "--quiet")
     assert r.returncode == 2 and "scheme" in r.stderr
+
+
+@pytest.mark.parametrize("url, place", [("tcp://127.0.0.1:abc", None), ("rtu:///dev/ttyUSB0?baud=abc", "baud"),
+                                        ("tcp://127.0.0.1:502?unit=999", "unit"), ("tcp://127.0.0.1:502?unit=x", "unit")])
+def test_a_bad_modbus_url_is_named(url, place):
+    # urllib's and int()'s own errors had ended `kerf send --modbus` in a traceback
+    from host.link.modbus import parse_url
+
+    with pytest.raises(InputError) as e:
+        parse_url(url)
+    assert e.value.file == url and e.value.place == place

@@ -115,3 +115,13 @@ def test_duplicated_plane_exits_2_without_output(run_kerf, tmp_path):
     r = run_kerf("planar", p, "-o", out)
     assert r.returncode == 2 and "planes[0] and planes[6]" in r.stderr and "\n" not in r.stderr.strip(), r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("extra", [["--generate", "grid", "--counts", "1000,1000,0"],
+                                   ["--generate", "radial", "--spokes", "500", "--rings", "2"]])
+def test_a_generated_design_of_too_many_planes_is_refused(run_kerf, tmp_path, extra):
+    # --counts 1000,1000,0 had run for minutes (and left its temporary folder behind when stopped)
+    mesh = EXAMPLES / ("box.stl" if "grid" in extra else "cylinder.stl")
+    r = run_kerf("planar", *extra, mesh, "-o", tmp_path / "out", timeout=60)
+    assert r.returncode == 2 and ("at most 64" in r.stderr or "2 to 64" in r.stderr), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
