@@ -6,6 +6,7 @@ The pipeline, each step a function on plain data:
 Everything is computed in memory first and written at the end, each file atomically, so
 a failure leaves no output behind.
 """
+import contextlib
 import json
 from pathlib import Path
 
@@ -124,6 +125,18 @@ def build_sheet(parts, sheet_placements, profile, kerf, source, sheet_k, n_sheet
     return {"text": text, "job": job, "contours": ordered, "moves": moves, "placed": placed}
 
 
+@contextlib.contextmanager
+def pieces_named(pieces_path):
+    """A piece the nesting or the toolpaths refuse ("piece p0: is 1000 x 1000 mm, larger than …") is named with the
+    file it came from: the rooms below read parts, not files."""
+    try:
+        yield
+    except InputError as e:
+        if e.file is None and str(e.place or "").startswith("piece "):
+            raise InputError(pieces_path, e.place, e.problem) from None
+        raise
+
+
 def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, material=None, cell_size=None,
              repair=False, nest_method="nfp", seed=0, preview=True, frame=False, overrides=None):
     """Nest the pieces of `pieces_path` and write `out_nc`, its `.job.json` sidecar (and previews).
@@ -141,14 +154,15 @@ def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, mater
     parts = read_parts(pieces_path, cell_size=cell_size, repair=repair,
                        tolerance=float(prof["cam"]["flatten_tolerance_mm"]))
     kerf = float(prof["tool"]["kerf_mm"]) if compensate else 0.0
-    placements = nest(parts, prof["sheet"], {**prof["cam"], "kerf_mm": prof["tool"]["kerf_mm"]},
-                      prof["machine"]["bed_mm"], method=nest_method, seed=seed)
-    util = utilisation(placements, parts, prof["sheet"])
-    n_sheets = util["sheets"]
-    sheets = []
-    for k in range(n_sheets):
-        mine = [pl for pl in placements if pl["sheet"] == k]
-        sheets.append(build_sheet(parts, mine, prof, kerf, pieces_path, k, n_sheets, compensate))
+    with pieces_named(pieces_path):
+        placements = nest(parts, prof["sheet"], {**prof["cam"], "kerf_mm": prof["tool"]["kerf_mm"]},
+                          prof["machine"]["bed_mm"], method=nest_method, seed=seed)
+        util = utilisation(placements, parts, prof["sheet"])
+        n_sheets = util["sheets"]
+        sheets = []
+        for k in range(n_sheets):
+            mine = [pl for pl in placements if pl["sheet"] == k]
+            sheets.append(build_sheet(parts, mine, prof, kerf, pieces_path, k, n_sheets, compensate))
     files = [sheet_files(out_nc, k) for k in range(n_sheets)]
     for k, s in enumerate(sheets):
         s["job"]["gcode"] = files[k][0].name

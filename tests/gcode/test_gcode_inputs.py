@@ -135,6 +135,8 @@ def test_bad_input_one_line_exit_2(capsys, tmp_path, case, needle):
     err = capsys.readouterr().err
     assert status == 2, err
     assert needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    if case == "larger-than-bed":
+        assert err.startswith(f"kerf: {src}: piece big: "), err  # the file named too (it had been left out)
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
