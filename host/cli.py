@@ -59,6 +59,17 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("kerf: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # a fault in kerf itself: one line (CONTRACTS §1), the traceback kept in a file
+        if debug:
+            raise
+        import tempfile
+        import traceback
+
+        with tempfile.NamedTemporaryFile("w", prefix="kerf-crash-", suffix=".txt", delete=False) as f:
+            traceback.print_exc(file=f)
+        print(f"kerf: internal error: {type(e).__name__}: {e} (a fault in kerf, not in the input; "
+              f"traceback in {f.name})", file=sys.stderr)
+        return 1
     return 0 if status is None else int(status)
 
 

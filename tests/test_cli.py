@@ -79,3 +79,26 @@ def test_gcode_check_uses_the_default_profiles_bed(run_kerf, tmp_path):
     nc.write_text("G21 G90\nG0 X-500 Y-500\n")
     r = run_kerf("gcode", "--check", nc)
     assert r.returncode == 1 and "outside-bed" in r.stdout, r.stdout + r.stderr
+
+
+def test_a_fault_in_kerf_itself_is_one_line_with_the_traceback_kept(monkeypatch, capsys):
+    # Named fake: a command that fails with an exception kerf does not expect (there is no input that makes one
+    # on purpose).  Before, Python's traceback was the whole message
+    import re
+
+    import host.run
+    from host.cli import main
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(host.run, "run", broken)
+    assert main(["run", "x.toml"]) == 1
+    err = capsys.readouterr().err
+    m = re.fullmatch(r"kerf: internal error: ZeroDivisionError: division by zero \(.*traceback in (\S+)\)\n", err)
+    assert m, err
+    kept = Path(m.group(1))
+    assert "Traceback" in kept.read_text() and "broken" in kept.read_text()
+    kept.unlink()
+    with pytest.raises(ZeroDivisionError):
+        main(["--debug", "run", "x.toml"])
