@@ -15,7 +15,7 @@ from pathlib import Path
 from shapely import set_precision, simplify
 
 from host.errors import InputError
-from host.fileio import check_format, read_json
+from host.fileio import check_format, read_json, shown
 from host.pieces import piece, piece_id, piece_rings, pieces_doc, validate_pieces
 
 FAMILIES = ("kerf.pieces", "kerf.lattice-dissection", "kerf.approx-dissection")
@@ -141,6 +141,12 @@ def lattice_pieces(doc, path, cell_size):
 
     rows = _label_rows(doc.get("figures"), path)
     index, ids = _label_elements(rows, lattice, path)
+    count = doc.get("pieces")
+    if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 1):
+        raise InputError(path, "pieces", f"expected the number of pieces, got {shown(count)}")
+    found = len(set(ids))
+    if count is not None and found != count:  # the document is not what it says it is: cut nothing from it
+        raise InputError(path, "pieces", f"says {count}, but figures[0].labels hold {found} pieces")
     out = []
     for pid, geom in piece_polygons(lattice, index, ids, len(rows)).items():
         merged = set_precision(geom, 1e-9)

@@ -208,6 +208,15 @@ def test_bad_shape_numbers_are_named(tmp_path, outline, place, problem):
     assert e.value.place == place and problem in e.value.problem, e.value.line()
 
 
+def test_shape_holes_that_are_not_a_list_are_named(tmp_path):
+    # "holes": "abc" had been reported as a hole
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps({"format": "kerf.shape/1", "outline": BAR, "holes": "abc"}))
+    with pytest.raises(InputError) as e:
+        read_shape(f)
+    assert e.value.place == "holes" and "expected a list" in e.value.problem, e.value.line()
+
+
 def test_huge_shape_exits_2_without_output(run_kerf, tmp_path):
     a = _shape(tmp_path / "huge.json", [[0, 0], [1e300, 0], [1e300, 1e300], [0, 1e300]])
     b = _shape(tmp_path / "b.json", BAR)
@@ -227,6 +236,8 @@ def test_huge_shape_exits_2_without_output(run_kerf, tmp_path):
     ({"circle": [5, 5, 2], "target": "x"}, "regions[0].target"),
     ({"polygon": [[0, 0], [BIG_INT, 0], [0, 5]]}, "regions[0].polygon[1]"),
     ({"polygon": [[0, 0], [5, 0]]}, "regions[0].polygon"),
+    ({"circle": [5, 5, 2], "target": 2}, "regions[0].target"),               # past the two shapes: had been ignored
+    ({"polygon": [[0, 0], [5, 5], [5, 0], [0, 5]]}, "regions[0].polygon"),  # a bow tie: had been taken
 ])
 def test_bad_weight_regions_are_named(tmp_path, region, place):
     from host.dissect.approx.cli import _read_weights
@@ -234,7 +245,7 @@ def test_bad_weight_regions_are_named(tmp_path, region, place):
     w = tmp_path / "w.json"
     w.write_text(json.dumps({"format": "kerf.approx-weights/1", "regions": [region]}))
     with pytest.raises(InputError) as e:
-        _read_weights(w)
+        _read_weights(w, 2)
     assert e.value.place == place, e.value.line()
 
 
@@ -244,4 +255,4 @@ def test_good_weight_regions_are_read(tmp_path):
     regions = [{"circle": [5, 5, 2], "weight": 10, "target": 1}, {"polygon": [[0, 0], [5, 0], [0, 5]]}]
     w = tmp_path / "w.json"
     w.write_text(json.dumps({"format": "kerf.approx-weights/1", "regions": regions}))
-    assert _read_weights(w)["regions"] == regions
+    assert _read_weights(w, 2)["regions"] == regions

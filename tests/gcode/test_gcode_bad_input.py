@@ -203,3 +203,20 @@ def test_dxf_mesh_is_refused_naming_the_entity(tmp_path, kind):
     with pytest.raises(InputError) as e:
         read_parts(f)
     assert e.value.place == f"POLYLINE entity {mesh.dxf.handle} on layer 'MESH'" and "not supported" in e.value.problem
+
+
+@pytest.mark.parametrize("count, problem", [(1, "says 1, but figures[0].labels hold 2 pieces"),
+                                            (3, "says 3, but figures[0].labels hold 2 pieces"),
+                                            ("2", "expected the number of pieces, got '2'")])
+def test_a_lattice_document_whose_piece_count_is_not_its_labels_is_refused(tmp_path, count, problem):
+    # `"pieces": 1` over two labelled pieces had been cut as two
+    f = _lattice_file(tmp_path, {"name": "r", "labels": [[0, 1]]})
+    doc = json.loads(f.read_text())
+    doc["pieces"] = count
+    f.write_text(json.dumps(doc))
+    with pytest.raises(InputError) as e:
+        read_parts(f, cell_size=10)
+    assert e.value.place == "pieces" and e.value.problem == problem, e.value.line()
+    doc["pieces"] = 2
+    f.write_text(json.dumps(doc))
+    assert len(read_parts(f, cell_size=10)) == 2

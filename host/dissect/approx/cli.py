@@ -39,7 +39,7 @@ def register(subparsers):
     p.set_defaults(func=run)
 
 
-def _read_weights(path):
+def _read_weights(path, n_shapes):
     from host.errors import InputError
     from host.fileio import read_format
 
@@ -48,11 +48,11 @@ def _read_weights(path):
     if not isinstance(regions, list):
         raise InputError(path, "regions", "expected a list")
     for i, r in enumerate(regions):
-        _check_weight_region(r, path, f"regions[{i}]")
+        _check_weight_region(r, path, f"regions[{i}]", n_shapes)
     return doc
 
 
-def _check_weight_region(r, path, where):
+def _check_weight_region(r, path, where, n_shapes):
     """One painted region: a polygon of at least 3 finite points or a circle [x, y, r] of positive radius, and a
     finite weight; the bad number is named (e.g. regions[0].circle[2])."""
     from host.errors import InputError
@@ -63,10 +63,15 @@ def _check_weight_region(r, path, where):
         raise InputError(path, where, "a region needs 'polygon' [[x, y], …] or 'circle' [x, y, r]")
     finite_number(r.get("weight", 1.0), path, f"{where}.weight")
     target = r.get("target", 0)
-    if isinstance(target, bool) or not isinstance(target, int) or target < 0:
-        raise InputError(path, f"{where}.target", f"expected the index of a shape (0, 1, …), got {target!r}")
+    if isinstance(target, bool) or not isinstance(target, int) or not 0 <= target < n_shapes:
+        # a target past the last shape had been ignored without a word
+        raise InputError(path, f"{where}.target", f"expected the index of one of the {n_shapes} shapes "
+                         f"(0 to {n_shapes - 1}), got {target!r}")
     if "polygon" in r:
-        json_points(r["polygon"], path, f"{where}.polygon", 3)
+        from shapely.geometry import Polygon
+
+        if not Polygon(json_points(r["polygon"], path, f"{where}.polygon", 3)).is_valid:
+            raise InputError(path, f"{where}.polygon", "crosses itself: a region is a simple polygon")
         return
     circle = r["circle"]
     if not isinstance(circle, list) or len(circle) != 3:
@@ -96,7 +101,7 @@ def run(args):
     check_outputs(output_paths(Path(args.output), args.pieces_out, not args.no_pictures),
                   inputs=[*args.shapes, args.weights])
     shapes = [read_shape(p) for p in args.shapes]
-    weights = _read_weights(args.weights) if args.weights else None
+    weights = _read_weights(args.weights, len(args.shapes)) if args.weights else None
     log = (lambda m: print(m, file=sys.stderr)) if args.verbose else None
     doc = dissect(shapes, args.pieces, seed=args.seed, workers=args.workers, time_limit=args.time_limit,
                   allow_flip=args.allow_flip, weights=weights, segments=args.segments,

@@ -11,7 +11,7 @@ from shapely.validation import explain_validity
 
 from gcode.vector import read_dxf, read_svg
 from host.errors import InputError
-from host.fileio import check_format, read_json
+from host.fileio import check_format, read_json, shown
 from host.pieces import json_points
 
 SHAPE_FORMAT = "kerf.shape/1"
@@ -47,7 +47,10 @@ def _shape_from_json(path):
     if "outline" not in doc:
         raise InputError(path, "outline", "missing")
     outline = np.array(json_points(doc["outline"], path, "outline", 0), float).reshape(-1, 2)
-    if doc.get("holes"):
+    holes = doc.get("holes")
+    if holes is not None and not isinstance(holes, list):
+        raise InputError(path, "holes", f"expected a list of rings, got {shown(holes)}")
+    if holes:
         raise InputError(path, "holes", "shape has a hole; holes are not supported by approximate dissection")
     return {"name": str(doc.get("name") or Path(path).stem), "outline": outline, "holes": []}
 
