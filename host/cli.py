@@ -8,7 +8,9 @@ the heavy work is imported inside `func`.
 import argparse
 import importlib
 import logging
+import signal
 import sys
+import threading
 
 from host.errors import KerfError
 
@@ -41,11 +43,19 @@ def build_parser():
     return parser
 
 
+def _interrupted(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = args.debug or "--debug" in argv
+    if threading.current_thread() is threading.main_thread():
+        # a SIGTERM stops kerf as Ctrl-C does, so that a sender stops the machine before it goes (its default
+        # ended the process and left the controller cutting)
+        signal.signal(signal.SIGTERM, _interrupted)
     if not debug:
         # pymodbus logs a refused connection itself, before the one line kerf says about it
         logging.getLogger("pymodbus").setLevel(logging.CRITICAL)

@@ -76,7 +76,10 @@ def run(args):
             from host.link.resume import resume_file
 
             result, start = resume_file(args.job, args.port, args.baud, journal_path=args.journal, progress=bar,
-                                        poll_hz=args.poll_hz, timeout=args.timeout)
+                                        poll_hz=args.poll_hz, timeout=args.timeout, cell=args.cell,
+                                        need_air=not args.no_air, auto_resume_s=args.auto_resume)
+            for _, kind, detail in result.cell_events:
+                print(f"cell: {kind}: {detail}")
             print(f"resumed from line {start + 1}: sent {result.lines_acked} lines in {result.seconds:.1f} s; "
                   f"controller Idle")
             return

@@ -267,7 +267,44 @@ def stream(link, lines, rx_size=RX_BUFFER, poll_hz=5.0, progress=None, response_
     A controller that sends nothing at all — not even status reports — for `silence_timeout`
     seconds is taken as a lost link (the cable, or the controller's power).
     `source`: (job file, its line number per key), so that a rejected line is named where the user can find it.
-    Raises JobFailed on error:N / ALARM:N (after a safe stop), MachineFault on a lost link."""
+    Raises JobFailed on error:N / ALARM:N (after a safe stop), MachineFault on a lost link or when the sender is
+    interrupted (Ctrl-C, SIGTERM): the controller had gone on cutting with no one watching, so it is stopped too."""
+    try:
+        return _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_timeout, send_response,
+                       journal, silence_timeout, source)
+    except KeyboardInterrupt:
+        if journal:
+            journal.flush()
+        if hold_on_interrupt(link):
+            raise MachineFault(f"{link.name}: the sender was interrupted; the machine is held (feed hold, tool off) "
+                               "— kerf send --resume continues the job, a reset abandons it") from None
+        raise MachineFault(f"{link.name}: the sender was interrupted; the machine was stopped (feed hold, then "
+                           "reset: tool off) — resume with kerf send --resume") from None
+
+
+def hold_on_interrupt(link, timeout=3.0):
+    """Feed hold, and wait for the hold to complete (Hold:0): motion stopped, the beam off (firmware/core/protocol.c),
+    the planner's lines kept, so a resume's cycle start finishes them and the job goes on from the end of the last
+    line sent: a reset would stop the head mid-line, where a later line's path may pass too (the resume had then
+    skipped five lines).  False, after safe_stop, when the hold does not complete."""
+    try:
+        link.write(FEED_HOLD)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            st = link.poll_status(0.5)
+            if st and st.get("state") == "Hold" and st.get("substate") == "0":
+                return True
+            if st and st.get("state") == "Idle":  # nothing was left to hold
+                return True
+    except (MachineFault, KeyboardInterrupt):
+        pass
+    safe_stop(link)
+    return False
+
+
+def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_timeout, send_response, journal,
+            silence_timeout, source):
+    """stream's work, without its stop on an interrupt."""
     t0 = time.monotonic()
     link.last_rx = t0
     in_flight = []  # (key, byte count, text) of lines sent but not yet answered

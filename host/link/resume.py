@@ -71,9 +71,10 @@ def settle(link, timeout=600.0):
             reset_seen = True
             link.write(b"$X\n")
             collect_answer(link)
-        elif state in ("Hold",) and st.get("substate") == "0":
-            link.write(grbl.CYCLE_START)  # a completed hold with blocks queued: let them finish
-        elif state == "Door":
+        elif state in ("Hold", "Door") and st.get("substate") == "0":
+            # a completed hold with blocks queued, or a door closed again and ready (GRBL's Door:0): let them finish
+            link.write(grbl.CYCLE_START)
+        elif state == "Door" and st.get("substate") != "3":  # Door:3 is restoring after the door closed
             raise MachineFault(f"{link.name}: safety door is open; close it and resume again")
         time.sleep(0.2)
     raise MachineFault(f"{link.name}: controller did not settle to Idle within {timeout:g} s")
@@ -189,9 +190,17 @@ def replace_tool(after, before):
     return replace(after, x=before.x, y=before.y, z=before.z)
 
 
-def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, timeout=5.0, **kw):
-    """Continue an interrupted `kerf send` of `job_path` from its journal."""
+def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, timeout=5.0, cell=None, need_air=True,
+                auto_resume_s=None, **kw):
+    """Continue an interrupted `kerf send` of `job_path` from its journal.
+
+    With `cell` the cell's interlocks are checked before the controller is touched (settling sends cycle start to a
+    held job) and watched while the rest is cut, as `kerf send` does: resuming had cut on with extraction failed."""
+    import contextlib
     from pathlib import Path
+
+    from host.link.cellio import CellMonitor
+    from host.link.cellio import preflight as cell_preflight
 
     job_path = Path(job_path)
     text = job_path.read_text(encoding="ascii") if job_path.is_file() else None
@@ -200,6 +209,11 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
     journal = Journal.open_for(journal_path or journal_path_for(job_path), job_path)
     numbered = grbl.program_lines(text, source=str(job_path))
     texts = [t for _, t in numbered]
+    if journal.meta("finished") is not None and journal.last_with_state(DONE) >= len(texts) - 1:
+        journal.close()  # (it had ended in an IndexError)
+        raise InputError(journal.path, None, "this job was sent to its end: nothing to resume")
+    if cell:
+        cell_preflight(cell, need_air=need_air)
     link = grbl.connect(port, baud, timeout)
     try:
         status, reset_seen = settle(link)
@@ -223,8 +237,17 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         journal.mark_pending_from(start)
         journal.event("resume", f"from line {start + 1} at {pos}")
         lines = [(None, t) for t in pre] + [(k, texts[k]) for k in range(start, len(texts))]
-        result = grbl.stream(link, lines, rx_size=link.info.get("rx_size", grbl.RX_BUFFER) if link.info else 128,
-                             progress=progress, journal=journal, source=(str(job_path), [n for n, _ in numbered]), **kw)
+        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s) if cell \
+            else contextlib.nullcontext()
+        try:
+            with monitor:
+                result = grbl.stream(link, lines, rx_size=link.info.get("rx_size", grbl.RX_BUFFER) if link.info else 128,
+                                     progress=progress, journal=journal,
+                                     source=(str(job_path), [n for n, _ in numbered]), **kw)
+        finally:
+            for _, kind, detail in (monitor.events if cell else []):
+                journal.event(kind, detail)
+        result.cell_events = monitor.events if cell else []
         return result, start
     finally:
         journal.close()

@@ -5,7 +5,7 @@ import time
 import pytest
 
 from hil_sim.cellio import CellIOServer, CellSignals
-from hil_sim.safety import violations
+from hil_sim.safety import cut_coverage, violations
 from hil_sim.trace import read_trace
 from host.errors import JobFailed, MachineFault
 from host.link.send import send_job
@@ -77,3 +77,51 @@ def test_silent_cell_device_holds_the_job(tmp_path, cell, realtime_controller):
         assert any("heartbeat" in d for _, _, d in result.cell_events)
     finally:
         c.stop()
+
+
+def test_an_interrupted_sender_stops_the_machine_and_the_resume_checks_the_cell(tmp_path, cell, run_kerf):
+    # SIGTERM (as Ctrl-C) had ended the sender and left the controller cutting with no one watching; and
+    # `--resume --cell` had not looked at the cell at all: it cut on with extraction failed
+    import signal
+    import subprocess
+    import sys
+
+    from host.link.journal import journal_path_for
+
+    from .conftest import Controller
+    from .test_link_resume import acked
+
+    signals, addr = cell
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    c = Controller(tmp_path, "--speed", "1").start()
+    try:
+        sender = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", c.port, "--cell", addr,
+                                   "--quiet"], stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while acked(journal_path_for(job)) < 20 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        sender.send_signal(signal.SIGTERM)
+        err = sender.communicate(timeout=30)[1]
+        assert sender.returncode == 3 and "the sender was interrupted; the machine is held" in err, err
+        time.sleep(0.5)
+        state = c.command("status")
+        signals.set(extraction_failed=True)
+        r = run_kerf("send", job, "--port", c.port, "--cell", addr, "--resume", "--quiet")
+        assert r.returncode == 1 and "extraction running is not good" in r.stderr, r.stdout + r.stderr
+        signals.set(extraction_failed=False)
+        r = run_kerf("send", job, "--port", c.port, "--cell", addr, "--resume", "--quiet")
+        assert r.returncode == 0 and "resumed from line" in r.stdout, r.stdout + r.stderr
+        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+        assert r.returncode == 2 and "nothing to resume" in r.stderr, r.stderr  # had been an IndexError
+    finally:
+        c.stop()
+    assert "state=Hold" in state and "power=0.0000" in state, state  # held, beam off, while no sender ran
+    trace = read_trace(c.trace)
+    assert violations(trace, job.read_text()) == []
+    # every line cut once but the one the hold stopped on: the firmware puts the beam out at once in a hold, so its
+    # deceleration (2.4 mm at 2 400 mm/min) stays uncut, as after any hold and resume (door, cell)
+    short = [(line, length - cut) for line, length, cut, twice in cut_coverage(trace, job.read_text())
+             if cut < length - 0.05]
+    assert len(short) <= 1 and all(gap < 3.0 for _, gap in short), short
+    assert all(twice <= 0.05 for *_, twice in cut_coverage(trace, job.read_text()))
