@@ -15,6 +15,8 @@ DXF units: $INSUNITS 0 (unitless: mm), 1 in, 2 ft, 4 mm, 5 cm, 6 m; anything els
 """
 from pathlib import Path
 
+import re
+
 import numpy as np
 from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity, make_valid
@@ -176,12 +178,47 @@ def _svg_walk(node, engrave_ctx, out):
     for child in node:
         name = " ".join(str(child.values.get(k, "")) for k in ("id", "inkscape:label", "class", "label"))
         eng = engrave_ctx or "engrave" in name.lower()
-        if isinstance(child, se.Group):
+        if isinstance(child, (se.Group, se.Use)):  # a <use> holds its reference's shapes, placed (it had been dropped)
             _svg_walk(child, eng, out)
         elif isinstance(child, se.Shape):
             stroke = getattr(child, "stroke", None)
             blue = stroke is not None and stroke.value is not None and str(stroke.hex).lower() in ("#0000ff", "#00f")
             out.append((child, eng or blue))
+
+
+_LENGTH = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?)\s*(px|mm|cm|in|pt|pc|q|%)?\s*", re.I)
+
+
+def _sized_root(text, path):
+    """(text, width) with the root <svg>'s size as SVG defines it: a percentage is no size, and with a viewBox a
+    width alone gives the height by the viewBox's aspect (and a height the width).  The root tag is found outside
+    comments and CDATA; a regex over the whole text had read a width from a comment or a nested <svg>, and a width
+    without a height had shrunk the drawing (svgelements' default height then bound the viewBox's scale)."""
+    masked = re.sub(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>", lambda g: " " * len(g.group()), text, flags=re.S)
+    tag = re.search(r"<((?:[\w.-]+:)?svg)(?=[\s/>])[^>]*>", masked)
+    if tag is None:
+        return text, None
+    root = text[tag.start():tag.end()]
+    attrs = {k: v for k, v in re.findall(r"\s(width|height|viewBox)\s*=\s*[\"']([^\"']*)[\"']", root)}
+    sizes = {}
+    for key in ("width", "height"):
+        if key in attrs:
+            g = _LENGTH.fullmatch(attrs[key])
+            if g is None:
+                raise InputError(path, f"svg {key}", f"unknown units in {attrs[key]!r}")
+            if (g.group(2) or "") != "%":
+                sizes[key] = (float(g.group(1)), g.group(2) or "")
+    box = [float(v) for v in re.split(r"[\s,]+", attrs.get("viewBox", "").strip()) if v] if "viewBox" in attrs else []
+    if len(box) == 4 and box[2] > 0 and box[3] > 0 and len(sizes) == 1:
+        (key, (num, unit)), = sizes.items()
+        other, ratio = ("height", box[3] / box[2]) if key == "width" else ("width", box[2] / box[3])
+        sizes[other] = (num * ratio, unit)
+    bare = re.sub(r"\s(width|height)\s*=\s*[\"'][^\"']*[\"']", "", root)
+    given = "".join(f' {k}="{n!r}{u}"' for k, (n, u) in sizes.items())
+    name = 1 + len(tag.group(1))
+    root = bare[:name] + given + bare[name:]  # after "<svg" (or "<svg:svg")
+    width = f"{sizes['width'][0]!r}{sizes['width'][1]}" if "width" in sizes else None
+    return text[:tag.start()] + root + text[tag.end():], width
 
 
 def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
@@ -190,12 +227,8 @@ def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     from host.fileio import read_text
 
     path = Path(path)
-    text = read_text(path, what="an SVG file")
     import io
-    import re
-    m = re.search(r"<svg[^>]*\swidth\s*=\s*[\"']([^\"']*)[\"']", text)
-    if m and not re.fullmatch(r"\s*[-+]?[\d.]+(e[-+]?\d+)?\s*(px|mm|cm|in|pt|pc|q|%)?\s*", m.group(1), re.I):
-        raise InputError(path, "svg width", f"unknown units in {m.group(1)!r}")
+    text, width = _sized_root(read_text(path, what="an SVG file"), path)
     try:
         doc = se.SVG.parse(io.StringIO(text), reify=True, ppi=96.0)
     except Exception as e:      # svgelements raises assorted errors on malformed XML
@@ -203,12 +236,12 @@ def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     # user unit = mm when the document gives no size; otherwise svgelements' px, scaled so the
     # document's stated width comes out exactly (svgelements rounds its mm-per-px constant)
     k = 1.0
-    if m:
-        num, unit = re.fullmatch(r"\s*([-+]?[\d.]+(?:e[-+]?\d+)?)\s*([a-z%]*)\s*", m.group(1), re.I).groups()
+    if width is not None:
+        num, unit = _LENGTH.fullmatch(width).groups()
         per = {"mm": 1.0, "cm": 10.0, "in": 25.4, "pt": 25.4 / 72, "pc": 25.4 / 6, "q": 0.25, "px": PX_MM, "": PX_MM}
-        width_mm = float(num) * per[unit.lower()] if unit.lower() in per else None
+        width_mm = float(num) * per[(unit or "").lower()]
         k = width_mm / float(doc.width) if width_mm and doc.width else PX_MM
-    height = float(doc.height) * k if m and doc.height else 0.0
+    height = float(doc.height) * k if width is not None and doc.height else 0.0
     shapes = []
     _svg_walk(doc, False, shapes)
     closed_rings, open_lines, engraves = [], [], []
@@ -277,6 +310,9 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         p = dxfpath.make_path(e)
         for sub in p.sub_paths():
             pts = np.array([(v.x * k, v.y * k) for v in sub.flattening(distance=tolerance / k, segments=8)], float)
+            if not np.all(np.isfinite(pts)):  # a NaN point had reached GEOS and ended as an internal error
+                raise InputError(path, f"{e.dxftype()} entity {e.dxf.handle} on layer {e.dxf.get('layer', '0')!r}",
+                                 "a coordinate is not a finite number")
             if len(pts) < 2:
                 continue
             is_closed = np.hypot(*(pts[0] - pts[-1])) <= tolerance

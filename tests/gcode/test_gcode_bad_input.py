@@ -220,3 +220,18 @@ def test_a_lattice_document_whose_piece_count_is_not_its_labels_is_refused(tmp_p
     doc["pieces"] = 2
     f.write_text(json.dumps(doc))
     assert len(read_parts(f, cell_size=10)) == 2
+
+
+def test_dxf_with_a_nan_point_is_named(tmp_path):
+    # a NaN vertex had reached GEOS: "internal error: GEOSException … orientationIndex encountered NaN/Inf"
+    import ezdxf
+
+    from gcode.vector import read_dxf
+
+    d = ezdxf.new()
+    d.modelspace().add_lwpolyline([(0, 0), (10, 0), (float("nan"), 10), (0, 10)], close=True)
+    f = tmp_path / "nan.dxf"
+    d.saveas(f)
+    with pytest.raises(InputError) as e:
+        read_dxf(f)
+    assert e.value.place.startswith("LWPOLYLINE entity ") and "not a finite number" in e.value.problem, e.value.line()

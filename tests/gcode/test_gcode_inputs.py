@@ -1,6 +1,7 @@
 """Inputs: SVG, DXF, lattice and approximate dissections; bad input gives one line and exit 2."""
 import json
 
+import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
@@ -152,3 +153,49 @@ def test_repair_fixes_self_intersection(tmp_path):
 def test_inch_units_are_converted(tmp_path):
     parts = read_parts(_pieces(tmp_path, [{"id": "a", "outline": [[0, 0], [1, 0], [1, 1], [0, 1]]}], units="in"))
     assert _area(parts[0]) == pytest.approx(25.4 ** 2)
+
+
+RECT = '<rect x="10" y="10" width="50" height="20"/>'
+
+
+@pytest.mark.parametrize("root, size", [
+    ('width="200mm" viewBox="0 0 100 50"', (100, 40)),        # a width alone: the height by the viewBox's aspect
+    ('height="100mm" viewBox="0 0 100 50"', (100, 40)),       # (before: 13.2 x 5.3, and 50 x 20)
+    ('width="100%" height="100%" viewBox="0 0 100 50"', (50, 20)),  # a percentage is no size: user unit mm
+    ('width="100mm" height="40mm" viewBox="0 0 100 40"', (50, 20)),
+    ('width="100mm" height="50mm"', (13.229, 5.292)),          # no viewBox: user unit px (CSS), as before
+])
+def test_svg_document_size_as_svg_defines_it(tmp_path, root, size):
+    from gcode.vector import read_svg
+
+    f = tmp_path / "d.svg"
+    f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" {root}>{RECT}</svg>')
+    pts = np.vstack([np.asarray(p["outline"]) for p in read_svg(f)["pieces"]])
+    assert np.allclose(pts.max(0) - pts.min(0), size, atol=2e-3), pts.max(0) - pts.min(0)
+
+
+def test_svg_size_is_the_root_elements_not_a_comments_or_a_nested_svgs(tmp_path):
+    # a regex over the whole text had read `width="1in"` out of the comment (12.7 instead of 100 mm)
+    from gcode.vector import read_svg
+
+    f = tmp_path / "c.svg"
+    f.write_text('<!-- exported from <svg width="1in"> tool -->\n<svg:svg xmlns:svg="http://www.w3.org/2000/svg" '
+                 'width="200mm" height="200mm" viewBox="0 0 100 100"><svg:rect x="0" y="0" width="50" height="20"/>'
+                 '</svg:svg>')
+    pts = np.vstack([np.asarray(p["outline"]) for p in read_svg(f)["pieces"]])
+    assert np.allclose(pts.max(0) - pts.min(0), (100, 40), atol=2e-3)
+
+
+def test_svg_use_elements_are_cut_where_they_are_placed(tmp_path):
+    # a <use> (of a <defs> shape or a <symbol>) had been dropped without a word
+    from gcode.vector import read_svg
+
+    f = tmp_path / "u.svg"
+    f.write_text('<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" width="100mm" '
+                 'height="100mm" viewBox="0 0 100 100"><defs><rect id="sq" width="10" height="10"/>'
+                 '<symbol id="dot"><circle cx="5" cy="5" r="5"/></symbol></defs>'
+                 '<use xlink:href="#sq" x="20" y="20"/><use xlink:href="#dot" x="60" y="20"/></svg>')
+    pieces = read_svg(f)["pieces"]
+    boxes = sorted(tuple(np.round(np.r_[np.min(p["outline"], 0), np.max(p["outline"], 0)], 2)) for p in pieces)
+    assert len(boxes) == 2 and boxes[0] == (20, 70, 30, 80), boxes  # y flipped: 100 - 30 .. 100 - 20
+    assert np.allclose(boxes[1], (60, 70, 70, 80), atol=0.05), boxes
