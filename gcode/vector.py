@@ -267,7 +267,9 @@ def _dxf_entities(msp):
     """Model-space entities with INSERTs expanded (recursively, transforms applied)."""
     for e in msp:
         if e.dxftype() == "INSERT":
-            yield from _dxf_entities(e.virtual_entities())
+            # a MINSERT (rows × columns of the block) had given its first copy only
+            for copy in (e.multi_insert() if e.mcount > 1 else [e]):
+                yield from _dxf_entities(copy.virtual_entities())
         else:
             yield e
 

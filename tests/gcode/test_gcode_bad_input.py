@@ -2,6 +2,7 @@
 import copy
 import json
 
+import numpy as np
 import pytest
 
 from gcode.inputs import read_parts
@@ -235,3 +236,22 @@ def test_dxf_with_a_nan_point_is_named(tmp_path):
     with pytest.raises(InputError) as e:
         read_dxf(f)
     assert e.value.place.startswith("LWPOLYLINE entity ") and "not a finite number" in e.value.problem, e.value.line()
+
+
+def test_a_dxf_block_inserted_as_an_array_gives_every_copy(tmp_path):
+    # MINSERT, rows × columns: only the first copy had been cut
+    import ezdxf
+
+    from gcode.vector import read_dxf
+
+    d = ezdxf.new()
+    d.header["$INSUNITS"] = 4  # mm
+    block = d.blocks.new("SQ")
+    block.add_lwpolyline([(0, 0), (10, 0), (10, 10), (0, 10)], close=True)
+    d.modelspace().add_blockref("SQ", (0, 0)).grid(size=(2, 3), spacing=(20, 20))
+    d.modelspace().add_blockref("SQ", (100, 0))
+    f = tmp_path / "grid.dxf"
+    d.saveas(f)
+    pieces = read_dxf(f)["pieces"]
+    corners = sorted(tuple(np.round(np.min(p["outline"], 0), 3)) for p in pieces)
+    assert corners == [(0, 0), (0, 20), (20, 0), (20, 20), (40, 0), (40, 20), (100, 0)], corners
