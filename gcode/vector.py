@@ -13,9 +13,9 @@ kerf converts them to mm.  A document with no width/height is taken to be drawn 
 (its user unit is one mm).  y is flipped (SVG y runs down, kerf's up).
 DXF units: $INSUNITS 0 (unitless: mm), 1 in, 2 ft, 4 mm, 5 cm, 6 m; anything else is an error.
 """
-from pathlib import Path
-
+import math
 import re
+from pathlib import Path
 
 import numpy as np
 from shapely.geometry import Point, Polygon
@@ -189,12 +189,29 @@ def _svg_walk(node, engrave_ctx, out):
 _LENGTH = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?)\s*(px|mm|cm|in|pt|pc|q|%)?\s*", re.I)
 
 
+_GEOMETRY = re.compile(r"\s(d|points|x|y|width|height|cx|cy|r|rx|ry|x1|y1|x2|y2|transform|viewBox)\s*=\s*"
+                       r"[\"']([^\"']*)[\"']")
+_NOT_A_NUMBER = re.compile(r"(?i)(?<![a-z])(nan|inf(inity)?)(?![a-z])")
+_EXPONENT = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _check_geometry_numbers(masked, path):
+    """No NaN, infinity or out-of-range exponent in a geometry attribute: svgelements drops such an element without a
+    word (`L NaN 20`), or lets it empty the document (`L 1e400 20`: "no closed contour")."""
+    for g in _GEOMETRY.finditer(masked):
+        value = g.group(2)
+        if _NOT_A_NUMBER.search(value) or not all(math.isfinite(float(t)) for t in _EXPONENT.findall(value)):
+            line = masked.count("\n", 0, g.start()) + 1
+            raise InputError(path, f"line {line}, {g.group(1)}", f"{value[:40]!r} holds a number that is not finite")
+
+
 def _sized_root(text, path):
     """(text, width) with the root <svg>'s size as SVG defines it: a percentage is no size, and with a viewBox a
     width alone gives the height by the viewBox's aspect (and a height the width).  The root tag is found outside
     comments and CDATA; a regex over the whole text had read a width from a comment or a nested <svg>, and a width
     without a height had shrunk the drawing (svgelements' default height then bound the viewBox's scale)."""
     masked = re.sub(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>", lambda g: " " * len(g.group()), text, flags=re.S)
+    _check_geometry_numbers(masked, path)
     tag = re.search(r"<((?:[\w.-]+:)?svg)(?=[\s/>])[^>]*>", masked)
     if tag is None:
         return text, None

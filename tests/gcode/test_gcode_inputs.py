@@ -199,3 +199,20 @@ def test_svg_use_elements_are_cut_where_they_are_placed(tmp_path):
     boxes = sorted(tuple(np.round(np.r_[np.min(p["outline"], 0), np.max(p["outline"], 0)], 2)) for p in pieces)
     assert len(boxes) == 2 and boxes[0] == (20, 70, 30, 80), boxes  # y flipped: 100 - 30 .. 100 - 20
     assert np.allclose(boxes[1], (60, 70, 70, 80), atol=0.05), boxes
+
+
+@pytest.mark.parametrize("element, place", [('<path d="M 10 10 L NaN 20 L 30 30 Z"/>', "line 1, d"),
+                                            ('<polygon points="10,10 nan,20 30,30"/>', "line 1, points"),
+                                            ('<rect width="10" height="10" transform="scale(NaN)"/>', "line 1, transform"),
+                                            ('<path d="M 10 10 L 1e400 20 L 30 30 Z"/>', "line 1, d")])
+def test_svg_geometry_that_is_not_finite_is_named(tmp_path, element, place):
+    # svgelements had dropped such an element without a word (or ignored the transform), or emptied the document
+    from gcode.vector import read_svg
+
+    f = tmp_path / "n.svg"
+    f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg"><rect width="20" height="20"/>{element}</svg>')
+    with pytest.raises(InputError) as e:
+        read_svg(f)
+    assert e.value.place == place and "not finite" in e.value.problem, e.value.line()
+    f.write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 1e2 0 L 0 1.5e+1 Z"/></svg>')
+    assert len(read_svg(f)["pieces"]) == 1  # exponents that are finite are numbers
