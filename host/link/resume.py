@@ -95,7 +95,10 @@ def locate(pos, transitions, first, last):
                     (transitions[k][1].x, transitions[k][1].y, transitions[k][1].z):
                 k -= 1
             return k, False
-    for k in range(last, first - 1, -1):
+    # part way along a line: the earliest that passes through, not the latest — the head finishes lines in order, and
+    # a later line through the same point (the rapid to the next square along the edge just cut) had been taken,
+    # skipping the lines between; a wrong earliest only cuts again what was cut
+    for k in range(first, last + 1):
         before, after = transitions[k]
         if modal.distance_to_move(pos, before, after) <= PATH_TOL_MM:
             return k, True

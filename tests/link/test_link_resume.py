@@ -2,6 +2,7 @@
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -122,4 +123,36 @@ def test_resume_after_a_controller_reset_mid_cut(tmp_path, run_kerf):
         assert r.returncode == 0, r.stderr
     finally:
         c.stop()
+    assert_cut_once(c.trace, job.read_text())
+
+
+def test_resume_after_a_reset_where_a_later_rapid_crosses_the_stop_point(tmp_path, run_kerf):
+    # reset on a square's bottom edge, which the rapid to the next square (already sent) runs along too: the resume
+    # had taken the latest line through the stop point, the rapid, and skipped the rest of the square (five lines)
+    from host.errors import MachineFault, JobFailed
+
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    c = Controller(tmp_path, "--speed", "1").start()
+    try:
+        def reset_on_the_third_bottom_edge():
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                st = dict(w.split("=", 1) for w in c.command("status").split()[1:])
+                if 36 < float(st["x"]) < 40 and abs(float(st["y"]) - 10) < 1e-6 and float(st["power"]) > 0:
+                    c.command("reset")
+                    return
+                time.sleep(0.002)
+        presser = threading.Thread(target=reset_on_the_third_bottom_edge)
+        presser.start()
+        with pytest.raises((MachineFault, JobFailed)):
+            send_job(job, c.port)
+        presser.join()
+        where = c.command("status")
+        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+        assert r.returncode == 0, r.stderr
+    finally:
+        c.stop()
+    x, y = (float(w[2:]) for w in where.split()[1:3])
+    assert y == pytest.approx(10.0) and 34 < x < 42, where  # on line 19, G1X42 from (34, 10), crossed by line 24
     assert_cut_once(c.trace, job.read_text())
