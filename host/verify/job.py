@@ -11,6 +11,7 @@ import shapely
 from gcode.profile import RANGES, VERIFY_DEFAULTS
 from host.errors import InputError
 from host.fileio import as_finite, shown
+from host.pieces import json_points
 
 DEFAULT_KERF_MM = 0.2
 KERF_SECTIONS = ("tool", "material")   # where a resolved profile keeps kerf_mm, in the order read
@@ -70,23 +71,13 @@ def bed_of(job_doc, file="job"):
     return (0.0, 0.0, size[0], size[1])
 
 
-def _ring(value, file, place):
-    """A ring of at least three [x, y] points (finite numbers) as a list of float pairs."""
-    if not isinstance(value, (list, tuple)) or len(value) < 3:
-        raise InputError(file, place, f"must be a ring of at least three [x, y] points in mm, got {shown(value)}")
-    for i, q in enumerate(value):
-        if not (isinstance(q, (list, tuple)) and len(q) == 2 and all(as_finite(v) is not None for v in q)):
-            raise InputError(file, f"{place}[{i}]", f"expected [x, y], two finite numbers in mm, got {shown(q)}")
-    return [(float(x), float(y)) for x, y in value]
-
-
 def _holes(p, file, place):
     holes = p.get("holes")
     if holes is None:
         return []
     if not isinstance(holes, (list, tuple)):
         raise InputError(file, f"{place}.holes", f"must be a list of rings [[x, y], …], got {shown(holes)}")
-    return [_ring(h, file, f"{place}.holes[{i}]") for i, h in enumerate(holes)]
+    return [json_points(h, file, f"{place}.holes[{i}]", 3) for i, h in enumerate(holes)]
 
 
 def _piece_id(p, file, place):
@@ -126,7 +117,7 @@ def check_placement(p, file, place, areas=()):
     if not isinstance(p, dict):
         raise InputError(file, place, f"must be an object {{piece, outline, holes}}, got {shown(p)}")
     pid = _piece_id(p, file, place)
-    outline = _ring(p.get("outline"), file, f"{place}.outline")
+    outline = json_points(p.get("outline"), file, f"{place}.outline", 3)
     holes = _holes(p, file, place)
     _check_inside(outline, pid, areas, file, place)    # before shapely: no 1e300 geometry reaches it
     _check_polygon(outline, holes, file, place)
