@@ -8,6 +8,7 @@ the heavy work is imported inside `func`.
 import argparse
 import importlib
 import logging
+import os
 import signal
 import sys
 import threading
@@ -43,7 +44,16 @@ def build_parser():
     return parser
 
 
+_MAIN_PID = None  # the process that installed _interrupted
+
+
 def _interrupted(signum, frame):
+    if os.getpid() != _MAIN_PID:
+        # a forked worker (the dissection searches' pools) inherits this handler, and Pool.terminate() ends its
+        # workers with SIGTERM: each had printed a KeyboardInterrupt traceback. It dies as it would have without us.
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
     raise KeyboardInterrupt
 
 
@@ -55,6 +65,8 @@ def main(argv=None):
     if threading.current_thread() is threading.main_thread():
         # a SIGTERM stops kerf as Ctrl-C does, so that a sender stops the machine before it goes (its default
         # ended the process and left the controller cutting)
+        global _MAIN_PID
+        _MAIN_PID = os.getpid()
         signal.signal(signal.SIGTERM, _interrupted)
     if not debug:
         # pymodbus logs a refused connection itself, before the one line kerf says about it

@@ -102,3 +102,21 @@ def test_a_fault_in_kerf_itself_is_one_line_with_the_traceback_kept(monkeypatch,
     kept.unlink()
     with pytest.raises(ZeroDivisionError):
         main(["--debug", "run", "x.toml"])
+
+
+def test_a_terminated_worker_of_a_search_pool_prints_nothing():
+    # kerf turns SIGTERM into KeyboardInterrupt (a sender stops the machine first); the searches' forked pool workers
+    # inherited that, and Pool.terminate() made each print a KeyboardInterrupt traceback at the end of a dissection
+    import subprocess
+    import sys
+
+    code = ("import multiprocessing as mp, os, signal, time, host.cli as c\n"
+            "c._MAIN_PID = os.getpid()  # as c.main() does\n"
+            "signal.signal(signal.SIGTERM, c._interrupted)\n"
+            "pool = mp.get_context('fork').Pool(2)\n"
+            "pool.map_async(time.sleep, [30, 30])\n"
+            "time.sleep(0.5)\n"
+            "pool.terminate()\n"
+            "pool.join()\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
