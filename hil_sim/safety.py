@@ -2,7 +2,8 @@
 
 Three rules, checked on every job trace in the tests: the tool is never on during a rapid
 (G0), never on with the safety door open (within one step tick of the door opening), and
-never on while stopped in M4 (dynamic power: hold, idle, alarm, or simply standing still).
+never on while stopped in M4 (dynamic power: hold, idle, alarm, or simply standing still). An M4 cut
+decelerating to a feed hold may keep its speed-scaled power until it stops; in M3 a hold is off at once.
 
 The trace is matched to the program's moves in order: each row is placed on the current
 move while it keeps progressing along it, or on the next move whose path it lies on. A
@@ -94,8 +95,8 @@ def violations(trace, program_text, tick_s=1e-4, tol=0.02, still_s=0.02):
 
     "Standing still" is a position held for more than `still_s`: slower than one step in 20 ms
     (at 80 steps/mm, 0.6 mm/min), far below any cutting feed, while accelerating from rest the
-    first steps come a few milliseconds apart. Hold, Idle, Alarm and Door must have the tool off
-    within one step tick of entering them, moving or not."""
+    first steps come a few milliseconds apart. Idle, Alarm and Door must have the tool off within one
+    step tick of entering them, moving or not, and so must Hold, except on an M4 move (deceleration)."""
     from host.link.grbl import program_lines
 
     texts = [t for _, t in program_lines(program_text, rx_size=10 ** 6)]
@@ -117,16 +118,19 @@ def violations(trace, program_text, tick_s=1e-4, tol=0.02, still_s=0.02):
             continue
         if r == 0 or power[r - 1] <= ON:
             power_start = r
-        if kind in ("Door", "Hold", "Idle", "Alarm") and t[r] - entered > tick_s:
+        mi = where[r]
+        spindle = moves[mi].after.spindle if mi is not None else None
+        # an M4 cut decelerating in a feed hold keeps its speed-scaled power to the stop (the stop itself is
+        # the standing-still rule's); M3 has no scaling and must be off in Hold at once
+        slowing = kind == "Hold" and spindle == "M4"
+        if kind in ("Door", "Hold", "Idle", "Alarm") and not slowing and t[r] - entered > tick_s:
             out.append((t[r], "door" if kind == "Door" else "stopped",
                         f"power {power[r]:.3f} in {state[r]} since t={entered:.4f}"))
-        mi = where[r]
         if mi is not None and moves[mi].rapid:
             m = moves[mi]  # the row that ends a cut at the rapid's start point belongs to the cut
             if math.dist((x[r], y[r], z[r]), (m.before.x, m.before.y, m.before.z)) > tol:
                 out.append((t[r], "rapid", f"power {power[r]:.3f} on the G0 of line {m.index + 1}"))
         held = (t[r + 1] if r + 1 < n else t[r]) - t[max(run_start, power_start)]
-        spindle = moves[mi].after.spindle if mi is not None else None
         if held > still_s and spindle == "M4" and (r + 1 < n and (x[r + 1], y[r + 1], z[r + 1]) == (x[r], y[r], z[r])):
             out.append((t[r], "stopped", f"power {power[r]:.3f} standing still in M4 for {held:.4f} s"))
     return out

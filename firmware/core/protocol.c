@@ -173,8 +173,13 @@ static void exec_hold_or_door(uint8_t rt_exec)
             }
         }
         if (sys.state == STATE_IDLE) sys.suspend = SUSPEND_HOLD_COMPLETE;
-        /* Laser mode: the beam goes off at once in a hold (kerf: stricter than GRBL's M3). */
-        if (bit_istrue(settings.flags, BITFLAG_LASER_MODE)) spindle_inhibit();
+        /* Laser mode: the beam goes off at once in a hold (kerf: stricter than GRBL's M3), except in a plain
+         * feed hold of an M4 cut: its power follows the speed down to the stop (GRBL), so the deceleration
+         * distance is cut, not left as a gap after the resume; the stop itself puts it out (exec_cycle_stop).
+         * A door, sleep or cancel still puts it out at once. */
+        bool cut_to_the_stop = (rt_exec & (EXEC_FEED_HOLD | EXEC_SAFETY_DOOR | EXEC_SLEEP | EXEC_MOTION_CANCEL)) ==
+                               EXEC_FEED_HOLD && sys.state == STATE_CYCLE && spindle_get_state() == SPINDLE_ENABLE_CCW;
+        if (bit_istrue(settings.flags, BITFLAG_LASER_MODE) && !cut_to_the_stop) spindle_inhibit();
         if (rt_exec & EXEC_MOTION_CANCEL) {
             if (!(sys.state & STATE_JOG)) sys.suspend |= SUSPEND_MOTION_CANCEL;
         }
@@ -237,6 +242,7 @@ static void exec_cycle_stop(void)
     if ((sys.state & (STATE_HOLD | STATE_SAFETY_DOOR | STATE_SLEEP)) && !(sys.soft_limit) && !(sys.suspend & SUSPEND_JOG_CANCEL)) {
         plan_cycle_reinitialize();
         if (sys.step_control & STEP_CONTROL_EXECUTE_HOLD) sys.suspend |= SUSPEND_HOLD_COMPLETE;
+        if (bit_istrue(settings.flags, BITFLAG_LASER_MODE)) spindle_inhibit();   /* stopped: off until the resume */
         sys.step_control &= (uint8_t)~(STEP_CONTROL_EXECUTE_HOLD | STEP_CONTROL_EXECUTE_SYS_MOTION);
     } else {
         if (sys.suspend & SUSPEND_JOG_CANCEL) {

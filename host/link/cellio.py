@@ -96,19 +96,19 @@ class CellMonitor:
         self.stop()
 
     def _loop(self):
-        from host.link.grbl import FEED_HOLD
+        from host.link.grbl import SAFETY_DOOR
         try:
             self._watch()
         except Exception as e:  # the monitor must not vanish while the job runs: hold and say why
-            self.log("hold", f"cell monitor failed ({e!r}): feed hold")
+            self.log("hold", f"cell monitor failed ({e!r}): safety door hold")
             self.failed = True
             try:
-                self.link.write(FEED_HOLD)
+                self.link.write(SAFETY_DOOR)
             except Exception:
                 pass
 
     def _watch(self):
-        from host.link.grbl import CYCLE_START, FEED_HOLD, SOFT_RESET
+        from host.link.grbl import CYCLE_START, FEED_HOLD, SAFETY_DOOR, SOFT_RESET
 
         last_beat, beat_time = None, time.monotonic()
         held = False
@@ -131,8 +131,11 @@ class CellMonitor:
                 if not held:
                     why = "cell I/O stopped answering" if r is None else "cell I/O heartbeat frozen" if stale else \
                         "door opened" if not r["inputs"][0] else "extraction stopped"
-                    self.log("hold", why + ": feed hold")
-                    self.link.write(FEED_HOLD)
+                    # a door we see open (or cannot see) puts the beam out at once; a feed hold lets an M4 cut
+                    # go on to the stop, so that it leaves no gap, which is what stopped extraction allows
+                    door = r is None or stale or not r["inputs"][0]
+                    self.log("hold", why + (": safety door hold" if door else ": feed hold"))
+                    self.link.write(SAFETY_DOOR if door else FEED_HOLD)
                     held = we_held = True
             elif held:
                 self.log("clear", "cell signals good again" + ("" if self.auto_resume_s is not None

@@ -19,6 +19,7 @@ from host.link.codes import describe
 RX_BUFFER = 128
 SOFT_RESET = b"\x18"
 FEED_HOLD = b"!"
+SAFETY_DOOR = b"\x84"  # GRBL 1.1's door command: a hold with the tool off at once (a feed hold cuts an M4 move to the stop)
 CYCLE_START = b"~"
 STATUS = b"?"
 

@@ -45,6 +45,17 @@ def test_standing_still_in_m4_with_power_is_caught():
     assert any(rule == "stopped" for _, rule, _ in v)
 
 
+def test_power_in_a_hold_is_allowed_only_while_an_m4_cut_slows_down():
+    # an M4 cut decelerating to a feed hold keeps its speed-scaled power (the firmware cuts to the stop); M3 has no
+    # scaling, so power in Hold there is caught after one tick
+    for prog, caught in ((PROG, False), (PROG.replace("M4", "M3"), True)):
+        tr = cut_then_rapid()
+        n = len(tr["state"])
+        tr["state"] = ["Run"] * (n // 8) + ["Hold"] * (n // 8) + ["Run"] * (n - 2 * (n // 8))
+        v = violations(tr, prog)
+        assert any(rule == "stopped" for _, rule, _ in v) == caught, (prog, v)
+
+
 def test_recut_and_missing_parts_are_measured():
     a1 = synthetic_trace([(0, 0), (6, 0)], 600, 1.0)
     a2 = synthetic_trace([(4, 0), (10, 0), (10, 10)], 600, 1.0, t0=a1["t_s"][-1] + 1)

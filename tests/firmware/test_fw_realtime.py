@@ -24,6 +24,36 @@ def test_fw_feed_hold_and_resume(make_sim):
     assert any(r["power"] > 0 for r in rows if r["state"] == "Run")
 
 
+def test_fw_feed_hold_of_an_m4_cut_cuts_to_the_stop_and_leaves_no_gap(make_sim):
+    # the beam had gone out at once in any hold, so the line's deceleration distance (2.4 mm at 2 400 mm/min)
+    # stayed uncut after the resume; in M4 the power follows the speed down to the stop (GRBL) and goes out there
+    from hil_sim.safety import cut_coverage, violations
+
+    program = "G21G90\nM4S1000\nG1X60F2400\nM5\n"
+    s = make_sim(speed="1")
+    for line in program.splitlines():
+        s.ok(line)
+        if line.startswith("G1"):
+            s.wait_state("Run")
+            time.sleep(0.3)
+            s.write(b"!")
+            st = s.wait_state("Hold:0", timeout_s=5)
+            assert "MPos:60.000" not in st                             # held part way along the line
+            time.sleep(0.2)
+            s.write(b"~")
+            s.wait_state("Idle", timeout_s=10)
+    s.close()
+    rows = s.trace_rows()
+    trace = {k: [r[k] for r in rows] for k in ("t_s", "x_mm", "y_mm", "z_mm", "power", "state")}
+    held = [r for r in rows if r["state"] == "Hold"]
+    assert any(r["power"] > 0 for r in held)                           # slowing down, still cutting
+    assert any(0 < r["power"] < 0.5 for r in held) and held[-1]["power"] == 0.0   # power follows the speed down
+    # and goes out at the stop (within the standing-still rule's 20 ms: the last step segment's time)
+    assert violations(trace, program) == []
+    [(_, length, cut, twice)] = cut_coverage(trace, program)
+    assert length == 60.0 and cut > 59.95 and twice < 0.05, (cut, twice)
+
+
 def test_fw_soft_reset_in_motion_alarm_3(sim):
     sim.ok("G1X50F600")
     sim.write(b"\x18")

@@ -44,7 +44,9 @@ def test_door_opened_mid_job_holds_then_resumes(tmp_path, cell, realtime_control
     finally:
         c.stop()
     trace = read_trace(c.trace)
-    assert any(s.startswith("Hold") for s in trace["state"])
+    # a door the host sees open is GRBL's safety-door command (beam out at once), not a feed hold, which lets an M4
+    # cut go on to the stop
+    assert any(s.startswith("Door") for s in trace["state"])
     assert violations(trace, job.read_text()) == []
 
 
@@ -119,9 +121,9 @@ def test_an_interrupted_sender_stops_the_machine_and_the_resume_checks_the_cell(
     assert "state=Hold" in state and "power=0.0000" in state, state  # held, beam off, while no sender ran
     trace = read_trace(c.trace)
     assert violations(trace, job.read_text()) == []
-    # every line cut once but the one the hold stopped on: the firmware puts the beam out at once in a hold, so its
-    # deceleration (2.4 mm at 2 400 mm/min) stays uncut, as after any hold and resume (door, cell)
+    # every line cut once, the one the hold stopped on too: an M4 cut goes on to the stop in a feed hold (the beam had
+    # gone out at once, and the line's deceleration, 2.4 mm at 2 400 mm/min, stayed uncut)
     short = [(line, length - cut) for line, length, cut, twice in cut_coverage(trace, job.read_text())
              if cut < length - 0.05]
-    assert len(short) <= 1 and all(gap < 3.0 for _, gap in short), short
+    assert short == [], short
     assert all(twice <= 0.05 for *_, twice in cut_coverage(trace, job.read_text()))

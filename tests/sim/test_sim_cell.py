@@ -9,6 +9,8 @@ import pytest
 from host.errors import JobFailed, MachineFault
 from host.link import grbl
 from hil_sim.cell import SimCell
+from hil_sim.safety import violations
+from hil_sim.trace import read_trace
 from sim_testkit import CUT_END_S, CUT_START_S, FAULT_AT_S, event_time, power_at, rows, send
 
 STEP_TICK_S = 1 / (400 / 60 * 80)  # one step at F400 and 80 steps/mm ($100): 1.875 ms
@@ -205,8 +207,11 @@ duration = 6.0
     assert any("answering" in h for h in holds)
     assert sum(kind == "resume" for _, kind, _ in result.cell_events) == 3
     r = rows(trace)
-    held = [x for x in r if x[5] == "Hold"]
-    assert held and all(x[4] == 0 for x in held)                 # the firmware held with the laser off
+    # extraction: a feed hold (an M4 cut slows to the stop with its power following the speed); the cell I/O frozen
+    # or silent: the safety-door command, the laser off at once
+    held, door = [x for x in r if x[5] == "Hold"], [x for x in r if x[5] == "Door"]
+    assert held and door and all(x[4] == 0 for x in door)
+    assert violations(read_trace(trace), square_job.read_text()) == []
     assert r[-1][5] == "Idle" and result.lines_acked == result.lines_sent
 
 
