@@ -33,11 +33,11 @@ def check_fits(parts, sheet, cam, bed, rotations=(0.0,)):
             sizes.append((b[2] - b[0], b[3] - b[1]))
         if not any(w <= bed[0] and h <= bed[1] for w, h in sizes):
             w, h = sizes[0]
-            raise InputError(None, f"piece {part['id']}", f"is {w:.1f} x {h:.1f} mm, larger than the "
+            raise InputError(None, f"piece {part['id']}", f"is {w:.5g} x {h:.5g} mm, larger than the "
                              f"{bed[0]:g} x {bed[1]:g} mm bed")
         if not any(w <= x1 - x0 + 1e-9 and h <= y1 - y0 + 1e-9 for w, h in sizes):
             w, h = sizes[0]
-            raise InputError(None, f"piece {part['id']}", f"is {w:.1f} x {h:.1f} mm, larger than the sheet's "
+            raise InputError(None, f"piece {part['id']}", f"is {w:.5g} x {h:.5g} mm, larger than the sheet's "
                              f"usable {x1 - x0:g} x {y1 - y0:g} mm")
 
 

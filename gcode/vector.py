@@ -305,6 +305,44 @@ def _refuse_dxf_mesh(e, path):
                          f"a {kind} (a 3D surface) is not supported: draw the outline as a 2D polyline")
 
 
+DXF_FAR_MM = 1e7  # 10 km: no drawing for a cutting bed; a circle that size flattens into ~1e10 points
+
+
+def _dxf_entity_numbers(e):
+    """The real numbers an entity's geometry is made of: its DXF attributes, and its vertices, control and fit points,
+    knots and weights (integers are flags and colours)."""
+    def reals(v):
+        if isinstance(v, float):
+            yield v
+        elif isinstance(v, (tuple, list)) or hasattr(v, "xyz"):
+            for x in v:
+                yield from reals(x)
+
+    yield from reals(list(e.dxf.all_existing_dxf_attribs().values()))
+    kind = e.dxftype()
+    if kind == "LWPOLYLINE":
+        yield from reals([tuple(p) for p in e.get_points()])
+    elif kind == "POLYLINE":
+        for v in e.vertices:
+            yield from reals(list(v.dxf.all_existing_dxf_attribs().values()))
+    elif kind == "SPLINE":
+        yield from reals([tuple(p) for p in e.control_points] + [tuple(p) for p in e.fit_points] + list(e.knots) +
+                         list(e.weights))
+
+
+def _refuse_dxf_numbers(e, path, k):
+    """NaN, infinite or far-off numbers in an entity, refused before ezdxf flattens it: a NaN control point had made
+    the spline fit an internal error (LinAlgError), and a circle with a NaN centre or a 1e300 radius never ended."""
+    handle = e.dxf.get("handle")
+    where = f"{e.dxftype()} {'entity ' + handle if handle else 'entity in a block reference'} on layer " \
+            f"{e.dxf.get('layer', '0')!r}"
+    for x in _dxf_entity_numbers(e):
+        if not math.isfinite(x):
+            raise InputError(path, where, "a coordinate, radius or angle is not a finite number")
+        if abs(x) * k > DXF_FAR_MM:
+            raise InputError(path, where, f"a number of {x:g} lies beyond {DXF_FAR_MM / 1e6:g} km")
+
+
 def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     import ezdxf
     from ezdxf import path as dxfpath
@@ -325,11 +363,12 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         if e.dxftype() not in DXF_CONTOURS:
             continue
         _refuse_dxf_mesh(e, path)
+        _refuse_dxf_numbers(e, path, k)
         eng = "engrave" in str(e.dxf.get("layer", "")).lower() or e.dxf.get("color", 256) == 5
         p = dxfpath.make_path(e)
         for sub in p.sub_paths():
             pts = np.array([(v.x * k, v.y * k) for v in sub.flattening(distance=tolerance / k, segments=8)], float)
-            if not np.all(np.isfinite(pts)):  # a NaN point had reached GEOS and ended as an internal error
+            if not np.all(np.isfinite(pts)):  # from finite numbers (refused above) too: a NaN reaching GEOS is an internal error
                 raise InputError(path, f"{e.dxftype()} entity {e.dxf.handle} on layer {e.dxf.get('layer', '0')!r}",
                                  "a coordinate is not a finite number")
             if len(pts) < 2:

@@ -238,6 +238,28 @@ def test_dxf_with_a_nan_point_is_named(tmp_path):
     assert e.value.place.startswith("LWPOLYLINE entity ") and "not a finite number" in e.value.problem, e.value.line()
 
 
+@pytest.mark.parametrize("draw, problem", [
+    (lambda m: m.add_spline([(0, 0), (10, 0), (float("nan"), 10), (0, 10), (0, 0)]), "not a finite number"),
+    (lambda m: m.add_circle((float("nan"), 0), 5), "not a finite number"),
+    (lambda m: m.add_arc((0, 0), 5, float("inf"), 90), "not a finite number"),
+    (lambda m: m.add_circle((0, 0), 1e300), "beyond 10 km"),
+])
+def test_dxf_numbers_are_checked_before_the_curves_are_flattened(tmp_path, draw, problem):
+    # ezdxf's flattening came first: a NaN spline control point was an internal error (LinAlgError), and a circle
+    # with a NaN centre or a 1e300 radius never ended
+    import ezdxf
+
+    from gcode.vector import read_dxf
+
+    d = ezdxf.new()
+    draw(d.modelspace())
+    f = tmp_path / "bad.dxf"
+    d.saveas(f)
+    with pytest.raises(InputError) as e:
+        read_dxf(f)
+    assert " entity " in e.value.place and "on layer '0'" in e.value.place and problem in e.value.problem, e.value.line()
+
+
 def test_a_dxf_block_inserted_as_an_array_gives_every_copy(tmp_path):
     # MINSERT, rows × columns: only the first copy had been cut
     import ezdxf
