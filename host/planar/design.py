@@ -45,10 +45,15 @@ def _positive(doc, key, path, default=None, lo=0.0, hi=None, strict=True):
     return v
 
 
+MAX_WEIGHT = 1e6
+
+
 def _weight(pl, path, where):
     w = finite_number(pl.get("weight", 1.0), path, f"{where}.weight")
     if w <= 0:
         raise InputError(path, f"{where}.weight", f"expected a positive number, got {w:g}")
+    if w > MAX_WEIGHT:  # weights are relative; 1e300 overflowed the objective and ended as "no feasible assembly"
+        raise InputError(path, f"{where}.weight", f"expected at most {MAX_WEIGHT:g}, got {w:g}")
     return w
 
 
@@ -104,6 +109,7 @@ def read_design(path):
         if "normal" not in pl or "point" not in pl:
             raise InputError(path, where, "needs 'normal' and 'point'")
         n = _vec3(pl["normal"], path, f"{where}.normal")
+        n = n / max(1.0, float(np.abs(n).max()))  # a direction: [1e308, 1e308, 0] had overflowed to "misses the volume"
         if np.linalg.norm(n) < 1e-9:
             raise InputError(path, f"{where}.normal", "degenerate normal (zero length)")
         c = _vec3(pl["point"], path, f"{where}.point")

@@ -22,6 +22,9 @@ def design(tmp_path, planes, **extra):
      "planes[0].normal", "degenerate normal"),
     ([{"normal": [1, 0, 0], "point": [0, 0, 0]}, {"normal": [0, 1, "x"], "point": [0, 0, 0]}],
      "planes[1].normal", "expected a number, got 'x'"),
+    # weights are relative: 1e300 had overflowed the objective (RuntimeWarnings, then "no feasible assembly", exit 1)
+    ([{"normal": [1, 0, 0], "point": [0, 0, 0], "weight": 1e300}, {"normal": [0, 1, 0], "point": [0, 0, 0]}],
+     "planes[0].weight", "expected at most 1e+06"),
 ])
 def test_bad_planes(run_kerf, tmp_path, planes, place, words):
     p = design(tmp_path, planes)
@@ -31,6 +34,16 @@ def test_bad_planes(run_kerf, tmp_path, planes, place, words):
     line = r.stderr.strip()
     assert "\n" not in line and str(p) in line and place in line and words in line, line
     assert not out.exists()
+
+
+def test_a_huge_normal_is_a_direction(run_kerf, tmp_path):
+    # [1e308, 1e308, 0] had overflowed its length and was reported as a plane that misses the volume
+    planes = [{"normal": [1e308, 1e308, 0], "point": [0, 0, 0]}, {"normal": [0, 0, 1], "point": [0, 0, 0]}]
+    p = design(tmp_path, planes)
+    r = run_kerf("planar", p, "-o", tmp_path / "out")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    normal = json.loads((tmp_path / "out" / "assembly.json").read_text())["pieces"][0]["normal"]
+    assert abs(abs(normal[0]) - abs(normal[1])) < 0.1 and abs(normal[2]) < 0.1, normal
 
 
 def test_locked_cycle_of_fixed_pieces_is_named(run_kerf, tmp_path):
