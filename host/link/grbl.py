@@ -24,6 +24,7 @@ CYCLE_START = b"~"
 STATUS = b"?"
 
 _COMMENT = re.compile(r"\([^)]*\)|;.*$")
+STATES = frozenset(("Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep", "Tool"))
 REALTIME_BYTES = frozenset(b.decode() for b in (SOFT_RESET, FEED_HOLD, CYCLE_START, STATUS))
 
 
@@ -129,8 +130,11 @@ class Link:
 
     def _dispatch(self, line):
         if line.startswith("<") and line.endswith(">"):
-            self.status = parse_status(line)
-            self.status_time = time.monotonic()
+            st = parse_status(line)
+            if st["state"] in STATES and isinstance(st.get("MPos", st.get("WPos")), list):
+                self.status = st
+                self.status_time = time.monotonic()
+            # else a report damaged on the line ("<Ile|…"): not the controller's state, and no answer either
             return
         self.log.append(line)
         if line.startswith("Grbl "):
@@ -256,6 +260,19 @@ def is_setting_line(text):
     return text.startswith("$") and not text.startswith("$J=")
 
 
+LOST_ANSWER_S = 3.0  # Idle this long after the last line sent and the last answer, with lines unanswered: lost
+_DWELL = re.compile(r"G0*4(?![0-9.])")
+_DWELL_P = re.compile(r"P(\d*\.?\d+)")
+
+
+def dwell_seconds(text):
+    """G4's P (GRBL: seconds) in a cleaned line, else 0: a dwell keeps the controller Idle before its `ok`."""
+    if not _DWELL.search(text):
+        return 0.0
+    m = _DWELL_P.search(text)
+    return float(m.group(1)) if m else 0.0
+
+
 def stream(link, lines, rx_size=RX_BUFFER, poll_hz=5.0, progress=None, response_timeout=60.0, idle_timeout=600.0,
            send_response=False, journal=None, silence_timeout=5.0, source=None):
     """Stream (key, text) pairs with character counting; wait for Idle at the end.
@@ -313,7 +330,8 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
     sent = acked = 0
     next_poll = t0
     period = 1.0 / poll_hz if poll_hz > 0 else None
-    last_answer = time.monotonic()
+    last_answer = last_sent = time.monotonic()
+    idle_since = None  # the first status report of an unbroken run of Idle ones after the last line and answer
     i = 0
     while i < len(lines) or in_flight:
         batch = []
@@ -333,6 +351,7 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
                 journal.mark_sent([k for k, _ in batch if k is not None])
             link.write(b"".join(t.encode("ascii") + b"\n" for _, t in batch))
             sent += len(batch)
+            last_sent = time.monotonic()
         now = time.monotonic()
         if period and now >= next_poll:
             link.write(STATUS)
@@ -346,6 +365,20 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
                 raise MachineFault(f"{link.name}: nothing heard from the controller for {silence_timeout:g} s "
                                    f"(cable or power lost?); {acked} of {len(lines)} lines acknowledged — "
                                    "resume with kerf send --resume")
+            calm = max(last_answer, last_sent)
+            if in_flight and link.status and link.status.get("state") == "Idle" and link.status_time > calm:
+                idle_since = idle_since if idle_since is not None and idle_since > calm else link.status_time
+            else:
+                idle_since = None
+            if idle_since is not None and time.monotonic() - idle_since > \
+                    LOST_ANSWER_S + sum(dwell_seconds(t) for _, _, t in in_flight):
+                # an Idle controller has parsed everything it received: these answers (or the lines' ends) were lost
+                # on the line; it had waited the full response_timeout and said the controller stopped answering
+                safe_stop(link)
+                raise MachineFault(f"{link.name}: the controller is Idle but {len(in_flight)} line(s) sent were never "
+                                   "answered (answers or line ends lost on the serial line: noise or a bad cable?); "
+                                   f"{acked} of {len(lines)} lines acknowledged — check the cut, then resume with "
+                                   "kerf send --resume")
             if in_flight and time.monotonic() - last_answer > response_timeout and \
                     (link.status is None or link.status.get("state") not in ("Run", "Hold", "Door", "Jog")):
                 safe_stop(link)

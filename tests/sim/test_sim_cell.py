@@ -143,6 +143,28 @@ def test_sim_serial_corruption_the_firmware_rejects_a_line_and_the_host_stops(sq
     assert any(w in str(err.value).lower() for w in ("rejected", "error", "reset", "alarm", "stopped answering"))
 
 
+def test_sim_answers_lost_on_the_way_to_the_host_stop_the_job_at_once_and_say_so(square_job, tmp_path, scenario_file):
+    # lost `ok`s had kept the sender waiting the full 60 s response timeout, and it then said the controller had
+    # stopped answering, though its status reports came all along: an Idle controller has parsed all it received
+    scen = scenario_file('[[fault]]\nat = 0.3\nkind = "serial-noise"\ndrop_rate = 0.05\ndirection = "to_host"\n')
+    with SimCell(trace=tmp_path / "trace.csv", scenario=scen, seed=1) as cell:
+        link = grbl.connect(cell.port)
+        try:
+            t0 = time.monotonic()
+            with pytest.raises(MachineFault, match="Idle but [0-9]+ line\\(s\\) sent were never answered") as err:
+                grbl.stream(link, grbl.program_lines(square_job.read_text()))
+            waited = time.monotonic() - t0
+        finally:
+            link.close()
+    assert waited < 20, (waited, str(err.value))
+    assert "kerf send --resume" in str(err.value)
+
+
+def test_a_dwell_is_not_taken_for_lost_answers():
+    assert grbl.dwell_seconds("G4P2.5") == 2.5 and grbl.dwell_seconds("G04P10") == 10.0
+    assert grbl.dwell_seconds("G1X4P2") == 0.0 and grbl.dwell_seconds("G40") == 0.0 and grbl.dwell_seconds("G4") == 0.0
+
+
 def test_sim_serial_damage_is_seeded_and_independent_of_read_chunking():
     from hil_sim.relay import damage
 
