@@ -71,6 +71,7 @@ class CellMonitor:
     events: list = field(default_factory=list)
     estop: bool = False
     failed: bool = False
+    announce: object = None  # announce(text) as each event happens (kerf send: the progress display's note)
 
     def __post_init__(self):
         self._stop = threading.Event()
@@ -79,6 +80,8 @@ class CellMonitor:
 
     def log(self, kind, detail):
         self.events.append((time.time(), kind, detail))
+        if self.announce is not None:
+            self.announce(f"cell: {kind}: {detail}")
 
     def start(self):
         self._thread.start()

@@ -78,8 +78,6 @@ def run(args):
             result, start = resume_file(args.job, args.port, args.baud, journal_path=args.journal, progress=bar,
                                         poll_hz=args.poll_hz, timeout=args.timeout, cell=args.cell,
                                         need_air=not args.no_air, auto_resume_s=args.auto_resume)
-            for _, kind, detail in result.cell_events:
-                print(f"cell: {kind}: {detail}")
             print(f"resumed from line {start + 1}: sent {result.lines_acked} lines in {result.seconds:.1f} s; "
                   f"controller Idle")
             return
@@ -95,6 +93,4 @@ def run(args):
             result = send_job(args.job, args.port, args.baud, **kw)
     finally:
         bar.close()
-    for _, kind, detail in getattr(result, "cell_events", []):
-        print(f"cell: {kind}: {detail}")
     print(f"sent {result.lines_acked} lines in {result.seconds:.1f} s; controller Idle")

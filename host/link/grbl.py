@@ -331,6 +331,7 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
     next_poll = t0
     period = 1.0 / poll_hz if poll_hz > 0 else None
     last_answer = last_sent = time.monotonic()
+    shown_state = None  # the state the progress display last got
     idle_since = None  # the first status report of an unbroken run of Idle ones after the last line and answer
     i = 0
     while i < len(lines) or in_flight:
@@ -358,6 +359,10 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
             next_poll = now + period
             if journal and link.status:
                 journal.note_status(link.status)
+            if progress and link.status and link.status.get("state") != shown_state:
+                # a held job gets no answers, and the display had kept showing Run
+                shown_state = link.status.get("state")
+                progress(acked, len(lines), link.status)
         line = link.next_response(0.02)
         if line is None:
             if period and time.monotonic() - link.last_rx > silence_timeout:

@@ -25,6 +25,7 @@ class ProgressBar:
         self.t0 = time.monotonic()
         self.quiet = quiet
         self._progress = None
+        self._state = None  # the controller state last shown
 
     def _start(self):
         if self._progress is None and not self.quiet:
@@ -45,7 +46,25 @@ class ProgressBar:
             return max(self.estimate - elapsed, 0.0)
         return elapsed / done * (self.total - done) if done else None
 
+    WAITING = {"Hold": "held (feed hold): cycle start resumes", "Door": "safety door: close it, then cycle start",
+               "Alarm": "in alarm"}
+
+    def note(self, text):
+        """One line on stderr, above the bar while it runs (the cell monitor's events, as they happen)."""
+        if self._progress is not None:
+            self._progress.console.print(text, markup=False, highlight=False)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
     def __call__(self, done, total, status):
+        state = (status or {}).get("state")
+        if self.quiet and state != self._state:
+            # no bar to show it: a job that stops and waits says so, and says when it goes on
+            if state in self.WAITING:
+                self.note(f"controller {self.WAITING[state]} (line {done} of {total})")
+            elif self._state in self.WAITING and state == "Run":
+                self.note("controller running again")
+        self._state = state
         if self._start() is None:
             return
         eta = self.eta(done)

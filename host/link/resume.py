@@ -240,7 +240,8 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         journal.mark_pending_from(start)
         journal.event("resume", f"from line {start + 1} at {pos}")
         lines = [(None, t) for t in pre] + [(k, texts[k]) for k in range(start, len(texts))]
-        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s) if cell \
+        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,
+                              announce=getattr(progress, "note", None)) if cell \
             else contextlib.nullcontext()
         try:
             with monitor:

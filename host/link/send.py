@@ -40,7 +40,8 @@ def send_job(job_path, port, baud=115200, *, check=False, send_response=False, c
             cell_preflight(cell, need_air=need_air)
         journal = Journal.create(journal_file, job_path, src)
         journal.planner_blocks = link.info.get("planner_blocks")
-        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s) if cell \
+        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,
+                              announce=getattr(progress, "note", None)) if cell \
             else contextlib.nullcontext()
         from host.link.keys import KeyReader
 

@@ -127,3 +127,38 @@ def test_an_interrupted_sender_stops_the_machine_and_the_resume_checks_the_cell(
              if cut < length - 0.05]
     assert short == [], short
     assert all(twice <= 0.05 for *_, twice in cut_coverage(trace, job.read_text()))
+
+
+def test_a_quiet_send_says_as_it_happens_when_the_cell_holds_the_job_and_when_it_goes_on(tmp_path, cell,
+                                                                                         realtime_controller):
+    # the cell's events were printed only after the job, and with --quiet nothing said that a job was waiting; the
+    # bar, fed only on answers (none come while held), kept showing Run
+    import subprocess
+    import sys
+
+    from host.link.journal import journal_path_for
+
+    from .test_link_resume import acked
+
+    signals, addr = cell
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    sender = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", realtime_controller.port,
+                               "--cell", addr, "--quiet", "--auto-resume", "0.3"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while acked(journal_path_for(job)) < 12 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        signals.set(extraction_failed=True)
+        time.sleep(1.5)
+        signals.set(extraction_failed=False)
+        out, err = sender.communicate(timeout=60)
+    finally:
+        sender.kill()
+    assert sender.returncode == 0, err
+    lines = err.splitlines()
+    i = lines.index("cell: hold: extraction stopped: feed hold")
+    held = next(k for k, line in enumerate(lines) if line.startswith("controller held (feed hold): cycle start resumes"))
+    assert i < held < lines.index("controller running again"), lines
+    assert "cell: resume: cycle start after the interlock cleared" in lines and "cell:" not in out
