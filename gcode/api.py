@@ -7,11 +7,10 @@ Everything is computed in memory first and written at the end, each file atomica
 a failure leaves no output behind.
 """
 import contextlib
-import json
 from pathlib import Path
 
 from host.errors import InputError
-from host.fileio import atomic_write, check_outputs
+from host.fileio import check_outputs, json_text, write_files
 from gcode.emit import cut_and_travel_lengths, framing_moves, program_moves, render
 from gcode.estimate import estimate_seconds
 from gcode.geometry import transform_points
@@ -171,7 +170,7 @@ def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, mater
     outputs = []
     for (nc, jb), s in zip(files, sheets):
         outputs.append((nc, s["text"]))
-        outputs.append((jb, json.dumps(s["job"], indent=1) + "\n"))
+        outputs.append((jb, json_text(s["job"])))
         if preview:
             from gcode.preview import preview_png, preview_svg
             outputs.append((nc.with_name(nc.stem + ".preview.svg"), preview_svg(s, prof)))
@@ -180,8 +179,7 @@ def make_job(pieces_path, profile, out_nc, *, sheet=None, compensate=True, mater
             bounds = _job_bounds(s["contours"])
             outputs.append((nc.with_name(nc.stem + ".frame.nc"), render(framing_moves(bounds, prof), prof)))
     check_outputs([path for path, _ in outputs], inputs=[pieces_path, prof["source"]])
-    for path, data in outputs:
-        atomic_write(path, data)
+    write_files(dict(outputs))
     return sheets[0]["job"]
 
 

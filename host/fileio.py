@@ -141,15 +141,37 @@ def atomic_path(path):
 
 def atomic_write(path, data):
     """Write text or bytes to `path` all at once."""
-    with atomic_path(path) as tmp:
-        if isinstance(data, (bytes, bytearray)):
-            tmp.write_bytes(data)
-        else:
-            tmp.write_text(data, encoding="utf-8")
+    write_files({path: data})
+
+
+def write_files(files):
+    """Write {path: text or bytes} all or nothing: each to a temporary file beside it, and only once every one is
+    written are they renamed into place, so a failure part way (a full disk, a fault drawing the last picture)
+    leaves none of them.  Compute the data first, then call this."""
+    items = list(files.items())
+    tmps = []
+    try:
+        for path, data in items:
+            tmps.append(_tmp_beside(path, Path(path).suffix))
+            if isinstance(data, (bytes, bytearray)):
+                tmps[-1].write_bytes(data)
+            else:
+                tmps[-1].write_text(data, encoding="utf-8")
+        for (path, _), tmp in zip(items, tmps):
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
+        raise
+
+
+def json_text(doc):
+    """A kerf JSON document as written to its file."""
+    return json.dumps(doc, indent=1) + "\n"
 
 
 def write_json(path, doc):
-    atomic_write(path, json.dumps(doc, indent=1) + "\n")
+    atomic_write(path, json_text(doc))
 
 
 @contextlib.contextmanager

@@ -8,7 +8,6 @@ are written into OUTDIR; a recipe with bad input writes nothing.
 import argparse
 import contextlib
 import io
-import json
 import re
 import tomllib
 from pathlib import Path
@@ -16,7 +15,7 @@ from pathlib import Path
 from gcode.profile import DEFAULT_PROFILE
 from host.argtypes import cell_size_mm, nonneg_float, nonneg_int, positive_float, positive_int, sim_speed
 from host.errors import InputError, JobFailed, MachineFault
-from host.fileio import atomic_dir
+from host.fileio import atomic_dir, json_text
 
 
 def register(subparsers):
@@ -269,7 +268,7 @@ def photograph_simulated(recipe, job, out, seed):
     image, _truth = photograph_job(job, out / "trace.csv", cam_doc, recipe["cell"].get("scenario"), seed)
     ok, buf = cv2.imencode(".png", image)
     (out / "camera.png").write_bytes(buf.tobytes())
-    (out / "camera.json").write_text(json.dumps(cam_doc, indent=1) + "\n")
+    (out / "camera.json").write_text(json_text(cam_doc))
     return image, cam_doc
 
 
@@ -297,7 +296,7 @@ def cut_on_real_cell(recipe, job_nc, out):
     if image is None:
         raise InputError(photo, None, "cannot read the photograph")
     cam_doc = read_camera(cam["profile"])
-    (out / "camera.json").write_text(json.dumps(cam_doc, indent=1) + "\n")
+    (out / "camera.json").write_text(json_text(cam_doc))
     return image, cam_doc
 
 

@@ -120,3 +120,15 @@ def test_a_terminated_worker_of_a_search_pool_prints_nothing():
             "pool.join()\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
+def test_write_files_is_all_or_nothing(tmp_path):
+    from host.errors import InputError
+    from host.fileio import write_files
+
+    (tmp_path / "a.txt").write_text("old")
+    with pytest.raises(InputError, match="is a folder"):
+        write_files({tmp_path / "a.txt": "new", tmp_path / "b.bin": b"\x00", tmp_path: "a folder cannot be a file"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "old"
+    write_files({tmp_path / "a.txt": "new", tmp_path / "b.bin": b"\x00"})
+    assert (tmp_path / "a.txt").read_text() == "new" and (tmp_path / "b.bin").read_bytes() == b"\x00"

@@ -31,13 +31,12 @@ def register(subparsers):
 
 
 def run(args):
-    import json
     import sys
     from pathlib import Path
 
     from host import draw
     from host.errors import InputError
-    from host.fileio import atomic_dir
+    from host.fileio import atomic_dir, json_text
     from host.pieces import pieces_doc
     from host.planar.design import read_design
     from host.planar.generate import generated_design
@@ -59,8 +58,8 @@ def run(args):
             design_path.unlink()
         result = solve(design, seed=args.seed, dogbone_r=args.dogbone / 2, log=log)
         entries, asm, outlines3d = stencils_and_assembly(result, design)
-        (tmp / "stencils.json").write_text(json.dumps(pieces_doc(entries), indent=1) + "\n")
-        (tmp / "assembly.json").write_text(json.dumps(asm, indent=1) + "\n")
+        (tmp / "stencils.json").write_text(json_text(pieces_doc(entries)))
+        (tmp / "assembly.json").write_text(json_text(asm))
         (tmp / "assembled.png").write_bytes(draw.png([assembled_panel(outlines3d)], titles=["assembled"]))
         panel = stencil_panel(entries)
         (tmp / "stencils.png").write_bytes(draw.png([panel], titles=["stencils"]))

@@ -8,6 +8,7 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from host.errors import InputError
+from host.fileio import json_text
 from host.planar.design import design_doc, grid_planes, load_mesh, radial_planes
 from host.planar.geometry import make_piece, section_polygons, to_3d
 
@@ -77,7 +78,7 @@ def generated_design(args, tmp, out):
     doc = design_doc(planes, rel, args.thickness, args.max_cut_angle)
     # the design refers to the mesh relative to OUTDIR; read it from there (it is written with the rest)
     path = tmp / "design.json"
-    path.write_text(json.dumps(doc, indent=1) + "\n")
+    path.write_text(json_text(doc))
     doc_for_read = dict(doc, volume=str(mesh_path.resolve()))
     read_path = tmp / ".design-read.json"
     read_path.write_text(json.dumps(doc_for_read))

@@ -13,7 +13,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from host.fileio import atomic_write
 from host.verify.rectify import bed_to_image
 
 CYAN, RED, ORANGE, MAGENTA, WHITE = (255, 255, 0), (0, 0, 255), (0, 140, 255), (255, 0, 255), (255, 255, 255)
@@ -91,10 +90,10 @@ def png_bytes(img):
     return buf.tobytes()
 
 
-def write_annotated_png(path, image, report, details, camera_doc, annotated=None):
-    """Write the annotated photograph (scaled to at most 2000 px wide) as PNG."""
+def annotated_png(image, report, details, camera_doc, annotated=None):
+    """The annotated photograph (scaled to at most 2000 px wide) as PNG bytes."""
     annotated = annotate(image, report, details, camera_doc) if annotated is None else annotated
-    atomic_write(path, png_bytes(overview(annotated)))
+    return png_bytes(overview(annotated))
 
 
 def piece_crops(annotated, report, details, camera_doc, margin_mm=4.0):
@@ -155,18 +154,19 @@ approaches the Hausdorff tolerance; red circles: failing places.</p>
 """
 
 
-def write_report_html(path, image, report, details, camera_doc, annotated=None):
-    """Write report.html with its pictures beside it (<stem>.png overview, <stem>-<piece>.png crops)."""
+def report_html_files(path, image, report, details, camera_doc, annotated=None):
+    """{path: data} of report.html and its pictures beside it (<stem>.png overview, <stem>-<piece>.png crops)."""
     path = Path(path)
     annotated = annotate(image, report, details, camera_doc) if annotated is None else annotated
     over_name = f"{path.stem}.png"
-    atomic_write(path.with_name(over_name), png_bytes(overview(annotated)))
+    files = {path.with_name(over_name): png_bytes(overview(annotated))}
     crop_names = {}
     for piece, crop in piece_crops(annotated, report, details, camera_doc).items():
         safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in piece)
         name, n = f"{path.stem}-{safe}.png", 1
         while name in crop_names.values():   # ids alike once made safe ("a b", "a_b") must not share a picture
             name, n = f"{path.stem}-{safe}-{n}.png", n + 1
-        atomic_write(path.with_name(name), png_bytes(crop))
+        files[path.with_name(name)] = png_bytes(crop)
         crop_names[piece] = name
-    atomic_write(path, html_page(report, over_name, crop_names))
+    files[path] = html_page(report, over_name, crop_names)
+    return files

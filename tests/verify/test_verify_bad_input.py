@@ -286,5 +286,5 @@ def test_piece_ids_alike_once_made_safe_get_pictures_of_their_own(tmp_path, monk
     monkeypatch.setattr(report, "piece_crops", lambda *a, **k: crops)
     rep = {"pieces": [], "problems": [], "tolerances": {k: 0.1 for k in TOLERANCE_KEYS},
            "registration": {"markers_found": [], "rms_mm": 0.0}, "pass": True}
-    report.write_report_html(tmp_path / "r.html", None, rep, {}, None, annotated=np.zeros((4, 4, 3), np.uint8))
-    assert len(list(tmp_path.glob("r-a_b*.png"))) == 2
+    files = report.report_html_files(tmp_path / "r.html", None, rep, {}, None, annotated=np.zeros((4, 4, 3), np.uint8))
+    assert len([p for p in files if p.name.startswith("r-a_b") and p.suffix == ".png"]) == 2

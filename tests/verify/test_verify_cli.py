@@ -113,3 +113,21 @@ def test_default_profile_file_is_the_built_in_one(repo_root):
     K = np.array(on_disk["camera_matrix"])
     # about 0.1 mm per pixel at the bed, 500 mm below the camera
     assert 0.09 < camera.DEFAULT_POSE["position_mm"][2] / K[0, 0] < 0.11
+
+
+def test_a_failure_while_drawing_the_report_leaves_no_output(files, monkeypatch):
+    # the pictures were written one by one before REPORT.json: a fault while drawing the page left them behind
+    import host.verify.report as report_module
+    from host.verify import write_outputs
+
+    def broken(*args):
+        raise RuntimeError("drawing failed")
+
+    monkeypatch.setattr(report_module, "html_page", broken)  # a named fake: no real input makes the page fail
+    out = files["dir"] / "out"
+    out.mkdir()
+    image = cv2.imread(str(files["photo"]))
+    with pytest.raises(RuntimeError, match="drawing failed"):
+        write_outputs(out / "REPORT.json", image, json.loads(files["job"].read_text()),
+                      json.loads(files["camera"].read_text()))
+    assert list(out.iterdir()) == []

@@ -7,7 +7,7 @@ from shapely.ops import unary_union
 
 from host import draw
 from host.dissect.approx.assemble import cleaned_polygon, placed_polygon
-from host.fileio import write_json
+from host.fileio import json_text, write_files
 from host.pieces import piece, pieces_doc
 
 
@@ -48,17 +48,17 @@ def output_paths(out, pieces_out=None, pictures=True):
 
 
 def write_outputs(doc, out, pieces_out=None, pictures=True):
+    """The dissection, its pieces and pictures, all or nothing."""
     out = Path(out)
-    write_json(out, doc)
+    files = {out: json_text(doc)}
     if pieces_out:
         pdoc = pieces_doc([piece(f"p{p['id']}", p["outline"], label=f"A{p['id']}") for p in doc["pieces"]])
-        write_json(pieces_out, pdoc)
+        files[Path(pieces_out)] = json_text(pdoc)
     if pictures:
-        from host.fileio import atomic_write
-
         svg, png, suggestions = output_paths(out)[2:]
         titles = [doc["targets"][a["target"]]["name"] for a in doc["arrangements"]]
         panels = arrangement_panels(doc)
-        atomic_write(svg, draw.svg(panels, titles=titles))
-        atomic_write(png, draw.png(panels, titles=titles))
-        atomic_write(suggestions, draw.svg(suggestion_panels(doc), titles=titles))
+        files[svg] = draw.svg(panels, titles=titles)
+        files[png] = draw.png(panels, titles=titles)
+        files[suggestions] = draw.svg(suggestion_panels(doc), titles=titles)
+    write_files(files)

@@ -3,7 +3,7 @@ import sys
 from pathlib import Path
 
 from host.errors import JobFailed
-from host.fileio import atomic_dir, atomic_write, check_outputs
+from host.fileio import atomic_dir, atomic_write, check_outputs, json_text, write_files
 from host.dissect.lattice import output
 from host.dissect.lattice.figures import load_figures
 from host.dissect.lattice.search import Params, make_problem, solve, split_labels
@@ -54,14 +54,12 @@ def write_outputs(args, out, lattice, figures, labels, stats):
         files[out.with_suffix(".svg")] = svg
         files[out.with_suffix(".png")] = png
     if args.pieces_out:
-        import json
-        files[Path(args.pieces_out)] = json.dumps(output.cut_pieces(figures, labels, args.cell_size), indent=1) + "\n"
+        files[Path(args.pieces_out)] = json_text(output.cut_pieces(figures, labels, args.cell_size))
     meshes = None
     if lattice == "cubic" and (args.stl_dir or args.cell_size):
         meshes = output.piece_meshes(figures[0], labels[0], args.cell_size or 1.0)
     # everything is computed before anything is written, so a failure leaves nothing half-done
-    for path, data in files.items():
-        atomic_write(path, data)
+    write_files(files)
     if meshes is not None:
         stl_dir = Path(args.stl_dir) if args.stl_dir else out.with_name(out.stem + "-stl")
         with atomic_dir(stl_dir) as tmp:
