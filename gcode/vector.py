@@ -13,6 +13,7 @@ kerf converts them to mm.  A document with no width/height is taken to be drawn 
 (its user unit is one mm).  y is flipped (SVG y runs down, kerf's up).
 DXF units: $INSUNITS 0 (unitless: mm), 1 in, 2 ft, 4 mm, 5 cm, 6 m; anything else is an error.
 """
+import collections
 import math
 import re
 from pathlib import Path
@@ -21,7 +22,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity, make_valid
 
-from host.errors import InputError
+from host.errors import InputError, warn
 from host.pieces import piece, pieces_doc
 
 PX_MM = 25.4 / 96.0
@@ -172,18 +173,29 @@ def _svg_subpaths(shape, tol_px):
     return out
 
 
-def _svg_walk(node, engrave_ctx, out):
+def _svg_walk(node, engrave_ctx, out, skipped):
     import svgelements as se
 
     for child in node:
         name = " ".join(str(child.values.get(k, "")) for k in ("id", "inkscape:label", "class", "label"))
         eng = engrave_ctx or "engrave" in name.lower()
         if isinstance(child, (se.Group, se.Use)):  # a <use> holds its reference's shapes, placed (it had been dropped)
-            _svg_walk(child, eng, out)
+            _svg_walk(child, eng, out, skipped)
         elif isinstance(child, se.Shape):
             stroke = getattr(child, "stroke", None)
             blue = stroke is not None and stroke.value is not None and str(stroke.hex).lower() in ("#0000ff", "#00f")
             out.append((child, eng or blue))
+        elif isinstance(child, (se.Text, se.Image)):
+            skipped["text" if isinstance(child, se.Text) else "image"] += 1
+
+
+def _warn_skipped(path, skipped, one_name, many_name):
+    """One warning line for elements a reader does not cut or engrave (they had gone without a word)."""
+    if skipped:
+        kinds = ", ".join(f"{n} {kind}" for kind, n in sorted(skipped.items()))
+        one = sum(skipped.values()) == 1
+        warn(path, None, f"{kinds} {one_name + ' is' if one else many_name + ' are'} not cut or engraved (draw text as paths, other "
+             "shapes as lines or curves)")
 
 
 _LENGTH = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?)\s*(px|mm|cm|in|pt|pc|q|%)?\s*", re.I)
@@ -259,8 +271,9 @@ def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         width_mm = float(num) * per[(unit or "").lower()]
         k = width_mm / float(doc.width) if width_mm and doc.width else PX_MM
     height = float(doc.height) * k if width is not None and doc.height else 0.0
-    shapes = []
-    _svg_walk(doc, False, shapes)
+    shapes, skipped = [], collections.Counter()
+    _svg_walk(doc, False, shapes, skipped)
+    _warn_skipped(path, skipped, "element", "elements")
     closed_rings, open_lines, engraves = [], [], []
     for shape, eng in shapes:
         for pts, closed in _svg_subpaths(shape, tolerance / k):
@@ -359,8 +372,10 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         raise InputError(path, "$INSUNITS", f"unknown units code {units} (kerf reads 0, 1, 2, 4, 5, 6)")
     k = DXF_UNITS[units]
     closed_rings, open_lines, engraves = [], [], []
+    skipped = collections.Counter()
     for e in _dxf_entities(doc.modelspace()):
         if e.dxftype() not in DXF_CONTOURS:
+            skipped[e.dxftype()] += 1
             continue
         _refuse_dxf_mesh(e, path)
         _refuse_dxf_numbers(e, path, k)
@@ -380,6 +395,7 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
                 closed_rings.append(pts[:-1])
             else:
                 open_lines.append(pts)
+    _warn_skipped(path, skipped, "entity", "entities")
     joined, still_open = join_open(open_lines, max(tolerance, 1e-3))
     _check_open(still_open, path, "entity")
     return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair, repair_hint), source=path.name)

@@ -1,9 +1,18 @@
-"""The three ways a kerf command can fail, and the exit status of each (CONTRACTS §1).
+"""The three ways a kerf command can fail, and the exit status of each (CONTRACTS §1), and `warn` for what is off
+but not fatal.
 
 Raise these instead of printing and exiting: `host.cli.main` turns them into one
 line on stderr and the right exit status, and output written through
 `host.fileio` is never left half-written.
 """
+import sys
+
+
+def warn(file, place, problem):
+    """One line on stderr, `kerf: warning: FILE: PLACE: PROBLEM`, for input kerf goes on without (the command still
+    succeeds)."""
+    parts = [str(p) for p in (file, place) if p not in (None, "")]
+    print("kerf: warning: " + ": ".join([*parts, problem]), file=sys.stderr)
 
 
 class KerfError(Exception):

@@ -410,6 +410,9 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
             if progress:
                 progress(acked, len(lines), link.status)
         elif line.startswith("ALARM:"):
+            if journal:  # a resume must know: after ALARM:1 or 3 GRBL cannot vouch for its position
+                journal.set_meta("alarm", line)
+                journal.flush()
             safe_stop(link)
             raise JobFailed(f"{link.name}: controller alarm {describe(line)}; job stopped")
         elif line.startswith("Grbl "):

@@ -12,6 +12,10 @@ After a power loss, kerf's firmware has saved its position at the brown-out warn
 controller that lost its position (GRBL) is homed first when homing is enabled ($22=1); the
 stop point is then only known from the journal's last status report (polled at ≤5 Hz), so
 up to one poll interval of travel may be cut again. Without homing such a resume is refused.
+GRBL keeps its position through ALARM:1 (a hard limit) and ALARM:3 (a reset while moving) but cannot vouch for it
+(the stop was immediate; steps may be lost): the sender records the alarm in the journal, and the resume homes first
+as above where homing is enabled; without homing it refuses after ALARM:1 and, after ALARM:3, trusts the position
+and says so.
 """
 import json
 import math
@@ -19,11 +23,12 @@ import time
 
 from gcode import modal
 from gcode.emit import number
-from host.errors import InputError, JobFailed, MachineFault
+from host.errors import InputError, JobFailed, MachineFault, warn
 from host.link import grbl
 from host.link.journal import DONE, SENT, Journal, journal_path_for
 from host.link.preflight import collect_answer, read_settings
 
+UNSURE_ALARMS = ("ALARM:1", "ALARM:3")  # GRBL: "machine position is likely lost", "lost steps are likely"
 END_TOL_MM = 0.005
 PATH_TOL_MM = 0.02
 
@@ -228,7 +233,20 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         last = json.loads(journal.meta("last_status") or "null")
         position_lost = reset_seen and last and all(abs(v) < 1e-9 for v in mpos) and \
             any(abs(v) > 1e-3 for v in (last.get("MPos") or [0, 0, 0]))
-        if position_lost:
+        # GRBL keeps its position through ALARM:1 (hard limit) and ALARM:3 (reset while moving) but cannot vouch for
+        # it: the halt was immediate and steps may have been lost. Home first where homing is enabled
+        alarm = journal.meta("alarm")
+        halted = reset_seen and alarm in UNSURE_ALARMS
+        homing = halted and int(read_settings(link).get(22, 0)) == 1
+        if halted and not homing and alarm == "ALARM:1":
+            raise MachineFault(f"{link.name}: the job stopped on a hard limit ({alarm}); GRBL cannot keep its position "
+                               "through that and homing is not enabled ($22=0): home the machine by hand, then "
+                               "resume with care")
+        if halted and not homing:
+            warn(journal.path, None, f"the controller was reset while moving ({alarm}); its position is trusted (no "
+                 "homing, $22=0): if the machine lost steps, the rest of the job is cut out of place")
+        if position_lost or (halted and homing):
+            position_lost = True
             if not home(link):
                 raise MachineFault(f"{link.name}: the controller restarted and lost its position, and homing is "
                                    "not enabled ($22=0); home the machine by hand and resume with care")
@@ -238,6 +256,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         pre, start, texts = plan_resume(journal, texts, pos, position_trusted=not position_lost)
         journal.mark_done_through(start - 1)
         journal.mark_pending_from(start)
+        journal.set_meta("alarm", "")  # dealt with: the next resume judges the next stop
         journal.event("resume", f"from line {start + 1} at {pos}")
         lines = [(None, t) for t in pre] + [(k, texts[k]) for k in range(start, len(texts))]
         monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,

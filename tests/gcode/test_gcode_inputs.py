@@ -216,3 +216,24 @@ def test_svg_geometry_that_is_not_finite_is_named(tmp_path, element, place):
     assert e.value.place == place and "not finite" in e.value.problem, e.value.line()
     f.write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 1e2 0 L 0 1.5e+1 Z"/></svg>')
     assert len(read_svg(f)["pieces"]) == 1  # exponents that are finite are numbers
+
+
+def test_text_and_other_shapes_kerf_does_not_cut_are_named_in_a_warning(tmp_path, capsys):
+    # SVG <text> and <image>, DXF TEXT and POINT had been dropped without a word: a label meant to be engraved vanished
+    import ezdxf
+
+    svg = tmp_path / "label.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="100mm" viewBox="0 0 100 100">'
+                   '<rect x="10" y="10" width="30" height="20"/><text x="10" y="50">kerf</text>'
+                   '<image x="0" y="60" width="5" height="5" href="data:,"/></svg>')
+    assert len(read_parts(svg)) == 1
+    assert capsys.readouterr().err == (f"kerf: warning: {svg}: 1 image, 1 text elements are not cut or engraved (draw "
+                                       "text as paths, other shapes as lines or curves)\n")
+    d = ezdxf.new(units=4)
+    d.modelspace().add_lwpolyline([(0, 0), (10, 0), (10, 10), (0, 10)], close=True)
+    d.modelspace().add_text("kerf")
+    dxf = tmp_path / "label.dxf"
+    d.saveas(dxf)
+    assert len(read_parts(dxf)) == 1
+    assert capsys.readouterr().err == (f"kerf: warning: {dxf}: 1 TEXT entity is not cut or engraved (draw text as "
+                                       "paths, other shapes as lines or curves)\n")

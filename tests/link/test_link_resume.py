@@ -9,7 +9,7 @@ import pytest
 
 from hil_sim.safety import cut_coverage, violations
 from hil_sim.trace import read_trace
-from host.link.journal import DONE, Journal, journal_path_for
+from host.link.journal import Journal, journal_path_for
 from host.link.send import send_job
 
 from .conftest import Controller
@@ -121,9 +121,39 @@ def test_resume_after_a_controller_reset_mid_cut(tmp_path, run_kerf):
         assert "reset" in str(e.value) or "ALARM" in str(e.value)
         r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
         assert r.returncode == 0, r.stderr
+        # without homing the position GRBL kept is trusted, and the operator is told so
+        assert "ALARM:3" in str(e.value) and "reset while moving (ALARM:3); its position is trusted" in r.stderr
     finally:
         c.stop()
     assert_cut_once(c.trace, job.read_text())
+
+
+def test_a_resume_after_a_hard_limit_is_refused_without_homing(tmp_path, run_kerf):
+    # GRBL halts at once on a hard limit and cannot vouch for its position (ALARM:1); the resume had trusted it
+    from host.errors import JobFailed
+    from host.link import grbl
+    from host.link.preflight import collect_answer
+
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    c = Controller(tmp_path, "--speed", "1").start()
+    try:
+        link = grbl.connect(c.port)
+        link.write(b"$21=1\n")  # hard limits on (off by default, as in GRBL)
+        assert collect_answer(link)[-1] == "ok"
+        link.close()
+        hit = []
+
+        def limit_at(done, total, status):
+            if done >= 30 and not hit:
+                hit.append(c.command("limit x 1"))
+        with pytest.raises(JobFailed, match="ALARM:1"):
+            send_job(job, c.port, progress=limit_at)
+        c.command("limit x 0")
+        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+    finally:
+        c.stop()
+    assert r.returncode == 3 and "stopped on a hard limit (ALARM:1)" in r.stderr and "$22=0" in r.stderr, r.stderr
 
 
 def test_resume_after_a_reset_where_a_later_rapid_crosses_the_stop_point(tmp_path, run_kerf):
@@ -156,3 +186,62 @@ def test_resume_after_a_reset_where_a_later_rapid_crosses_the_stop_point(tmp_pat
     x, y = (float(w[2:]) for w in where.split()[1:3])
     assert y == pytest.approx(10.0) and 34 < x < 42, where  # on line 19, G1X42 from (34, 10), crossed by line 24
     assert_cut_once(c.trace, job.read_text())
+
+
+def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tmp_path, run_kerf):
+    # ALARM:3: GRBL keeps its position but cannot vouch for it; with homing on ($22=1) the resume homes and takes the
+    # stop point from the journal's last status report (polled at 5 Hz, so before the real stop): a stretch may be cut
+    # again, nothing is skipped
+    import math
+    import re
+
+    from gcode import modal
+    from host.errors import JobFailed
+    from host.link import grbl
+    from host.link.preflight import collect_answer
+    from host.link.resume import locate
+
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    c = Controller(tmp_path, "--speed", "1").start()
+    try:
+        link = grbl.connect(c.port)
+        for line in (b"$22=1\n", b"$X\n", b"$H\n"):
+            link.write(line)
+            assert collect_answer(link, timeout=120)[-1] == "ok", line
+        link.close()
+        pressed = []
+
+        def reset_at(done, total, status):
+            if done >= 30 and not pressed:
+                pressed.append(c.command("reset"))
+        with pytest.raises(JobFailed, match="ALARM:3"):
+            send_job(job, c.port, progress=reset_at)
+        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+        assert r.returncode == 0 and "position is trusted" not in r.stderr, r.stderr
+    finally:
+        c.stop()
+    trace = read_trace(c.trace)
+    assert violations(trace, job.read_text()) == []
+    states = trace["state"]
+    homes = [k for k in range(1, len(states)) if states[k] == "Home" != states[k - 1]]
+    alarm = states.index("Alarm")
+    assert len(homes) == 2 and homes[0] < alarm < homes[1], (homes, alarm)  # before the job, and by the resume
+    # the line the reset stopped on, and the one the resume continued (the partial line before its first whole one)
+    texts = [t for _, t in grbl.program_lines(job.read_text())]
+    stop = (trace["x_mm"][alarm], trace["y_mm"][alarm], trace["z_mm"][alarm])
+    k_stop, _ = locate(stop, modal.states(texts), 0, len(texts) - 1)
+    resumed = int(re.search(r"resumed from line (\d+)", r.stdout).group(1)) - 1
+    assert k_stop is not None and resumed - 1 <= k_stop, (resumed, k_stop)
+    assert (trace["x_mm"][-1], trace["y_mm"][-1]) == (0.0, 0.0) and states[-1] == "Idle"  # to the job's end
+    # after the second homing the beam is on only on the program's cuts, and every cut from the resumed one on is cut
+    # (the coverage check matches rows to lines in order, which the homing run back across the bed confuses)
+    from hil_sim.safety import program_moves
+
+    cuts = [m for m in program_moves(texts) if not m.rapid]
+    on = [(trace["x_mm"][k], trace["y_mm"][k], 0.0) for k in range(homes[1], len(states)) if trace["power"][k] > 0]
+    assert on and all(min(modal.distance_to_move(p, m.before, m.after) for m in cuts) < 0.02 for p in on[::10])
+    for m in cuts:
+        if m.index >= resumed:
+            mid = ((m.before.x + m.after.x) / 2, (m.before.y + m.after.y) / 2, 0.0)
+            assert min(math.dist(mid, p) for p in on) < 0.1, m.index

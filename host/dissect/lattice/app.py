@@ -1,8 +1,7 @@
 """The `kerf dissect lattice` pipeline: figures → search → documents, written atomically."""
-import sys
 from pathlib import Path
 
-from host.errors import JobFailed
+from host.errors import JobFailed, warn
 from host.fileio import atomic_dir, atomic_write, check_outputs, json_text, write_files
 from host.dissect.lattice import output
 from host.dissect.lattice.figures import load_figures
@@ -38,8 +37,8 @@ def dissect(args):
                         f"({output.dissection_doc(lattice, figures, labels, stats)['pieces']} pieces, "
                         f"mismatch {best.matching}, {best.split} split pieces)")
     if lattice == "cubic" and best.interlocked:
-        print(f"kerf: warning: {out}: the only exact dissections found are interlocked "
-              "(no piece slides out along an axis at some step)", file=sys.stderr)
+        warn(out, None, "the only exact dissections found are interlocked (no piece slides out along an axis at "
+             "some step)")
     fewest = " (the fewest possible: see stats.lower_bound)" if stats["pieces"] == stats.get("lower_bound") else ""
     print(f"{out}: {stats['pieces']} pieces{fewest}, {stats['seconds']} s")
     return 0
