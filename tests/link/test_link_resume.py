@@ -35,6 +35,30 @@ def assert_cut_once(trace_path, program):
         assert twice <= 0.05, f"line {line + 1}: {twice:.3f} mm cut twice"
 
 
+def configure(c, *lines):
+    """Send setting lines ($21=1, $H, …) to Controller c, each accepted."""
+    from host.link import grbl
+    from host.link.preflight import collect_answer
+
+    link = grbl.connect(c.port)
+    try:
+        for line in lines:
+            link.write(line.encode() + b"\n")
+            assert collect_answer(link, timeout=120)[-1] == "ok", line
+    finally:
+        link.close()
+
+
+def once_after(lines, c, command):
+    """A progress callback that sends `command` on c's control channel once `lines` lines are answered."""
+    sent = []
+
+    def progress(done, total, status):
+        if done >= lines and not sent:
+            sent.append(c.command(command))
+    return progress
+
+
 def acked(jpath):
     """Lines acknowledged so far, read from the sender's journal as another process would."""
     import sqlite3
@@ -111,13 +135,8 @@ def test_resume_after_a_controller_reset_mid_cut(tmp_path, run_kerf):
     job.write_text(grid_job())
     c = Controller(tmp_path, "--speed", "1").start()
     try:
-        pressed = []
-
-        def reset_at(done, total, status):
-            if done >= 30 and not pressed:
-                pressed.append(c.command("reset"))   # the reset button, mid-job
         with pytest.raises((MachineFault, JobFailed)) as e:
-            send_job(job, c.port, progress=reset_at)
+            send_job(job, c.port, progress=once_after(30, c, "reset"))   # the reset button, mid-job
         assert "reset" in str(e.value) or "ALARM" in str(e.value)
         r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
         assert r.returncode == 0, r.stderr
@@ -131,24 +150,14 @@ def test_resume_after_a_controller_reset_mid_cut(tmp_path, run_kerf):
 def test_a_resume_after_a_hard_limit_is_refused_without_homing(tmp_path, run_kerf):
     # GRBL halts at once on a hard limit and cannot vouch for its position (ALARM:1); the resume had trusted it
     from host.errors import JobFailed
-    from host.link import grbl
-    from host.link.preflight import collect_answer
 
     job = tmp_path / "grid.nc"
     job.write_text(grid_job())
     c = Controller(tmp_path, "--speed", "1").start()
     try:
-        link = grbl.connect(c.port)
-        link.write(b"$21=1\n")  # hard limits on (off by default, as in GRBL)
-        assert collect_answer(link)[-1] == "ok"
-        link.close()
-        hit = []
-
-        def limit_at(done, total, status):
-            if done >= 30 and not hit:
-                hit.append(c.command("limit x 1"))
+        configure(c, "$21=1")  # hard limits on (off by default, as in GRBL)
         with pytest.raises(JobFailed, match="ALARM:1"):
-            send_job(job, c.port, progress=limit_at)
+            send_job(job, c.port, progress=once_after(30, c, "limit x 1"))
         c.command("limit x 0")
         r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
     finally:
@@ -198,25 +207,15 @@ def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tm
     from gcode import modal
     from host.errors import JobFailed
     from host.link import grbl
-    from host.link.preflight import collect_answer
     from host.link.resume import locate
 
     job = tmp_path / "grid.nc"
     job.write_text(grid_job())
     c = Controller(tmp_path, "--speed", "1").start()
     try:
-        link = grbl.connect(c.port)
-        for line in (b"$22=1\n", b"$X\n", b"$H\n"):
-            link.write(line)
-            assert collect_answer(link, timeout=120)[-1] == "ok", line
-        link.close()
-        pressed = []
-
-        def reset_at(done, total, status):
-            if done >= 30 and not pressed:
-                pressed.append(c.command("reset"))
+        configure(c, "$22=1", "$X", "$H")
         with pytest.raises(JobFailed, match="ALARM:3"):
-            send_job(job, c.port, progress=reset_at)
+            send_job(job, c.port, progress=once_after(30, c, "reset"))
         r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
         assert r.returncode == 0 and "position is trusted" not in r.stderr, r.stderr
     finally:
