@@ -204,17 +204,25 @@ _LENGTH = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?)\s*(px|mm|cm|i
 _GEOMETRY = re.compile(r"\s(d|points|x|y|width|height|cx|cy|r|rx|ry|x1|y1|x2|y2|transform|viewBox)\s*=\s*"
                        r"[\"']([^\"']*)[\"']")
 _NOT_A_NUMBER = re.compile(r"(?i)(?<![a-z])(nan|inf(inity)?)(?![a-z])")
-_EXPONENT = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+SVG_FAR = 1e9  # user units (px: 265 km); a circle of radius 1e300 had emptied the document ("no closed contour")
 
 
 def _check_geometry_numbers(masked, path):
-    """No NaN, infinity or out-of-range exponent in a geometry attribute: svgelements drops such an element without a
-    word (`L NaN 20`), or lets it empty the document (`L 1e400 20`: "no closed contour")."""
+    """No NaN, infinity, out-of-range exponent or far-off number in a geometry attribute: svgelements drops such an
+    element without a word (`L NaN 20`), or lets it empty the document (`L 1e400 20`, `r="1e300"`: "no closed
+    contour")."""
     for g in _GEOMETRY.finditer(masked):
         value = g.group(2)
-        if _NOT_A_NUMBER.search(value) or not all(math.isfinite(float(t)) for t in _EXPONENT.findall(value)):
-            line = masked.count("\n", 0, g.start()) + 1
-            raise InputError(path, f"line {line}, {g.group(1)}", f"{value[:40]!r} holds a number that is not finite")
+        numbers = [float(t) for t in _NUMBER.findall(value)]
+        if _NOT_A_NUMBER.search(value) or not all(math.isfinite(v) for v in numbers):
+            problem = "holds a number that is not finite"
+        elif any(abs(v) > SVG_FAR for v in numbers):
+            problem = f"holds a number beyond {SVG_FAR:g}"
+        else:
+            continue
+        line = masked.count("\n", 0, g.start()) + 1
+        raise InputError(path, f"line {line}, {g.group(1)}", f"{value[:40]!r} {problem}")
 
 
 def _sized_root(text, path):

@@ -410,22 +410,27 @@ def _stream(link, lines, rx_size, poll_hz, progress, response_timeout, idle_time
             if progress:
                 progress(acked, len(lines), link.status)
         elif line.startswith("ALARM:"):
-            if journal:  # a resume must know: after ALARM:1 or 3 GRBL cannot vouch for its position
-                journal.set_meta("alarm", line)
-                journal.flush()
+            _record_alarm(journal, line)
             safe_stop(link)
             raise JobFailed(f"{link.name}: controller alarm {describe(line)}; job stopped")
         elif line.startswith("Grbl "):
             raise MachineFault(f"{link.name}: controller reset during the job (welcome line {line!r}); "
                                f"{acked} of {len(lines)} lines acknowledged")
-    final = wait_idle(link, idle_timeout, poll_hz)
+    final = wait_idle(link, idle_timeout, poll_hz, journal)
     if journal:
         journal.mark_all_done()
     return StreamResult(sent, acked, time.monotonic() - t0, final)
 
 
-def wait_idle(link, timeout=600.0, poll_hz=5.0):
-    """Poll until the controller reports Idle (all motion done); raise on an alarm."""
+def _record_alarm(journal, line):
+    """A resume must know: after ALARM:1 or 3 GRBL cannot vouch for its position (host.link.resume)."""
+    if journal:
+        journal.set_meta("alarm", line)
+        journal.flush()
+
+
+def wait_idle(link, timeout=600.0, poll_hz=5.0, journal=None):
+    """Poll until the controller reports Idle (all motion done); raise on an alarm (recorded in `journal`)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         st = link.poll_status(timeout=1.0)
@@ -434,10 +439,13 @@ def wait_idle(link, timeout=600.0, poll_hz=5.0):
             if line is None:
                 break
             if line.startswith("ALARM:"):
+                _record_alarm(journal, line)
+                safe_stop(link)  # as mid-job: a critical alarm (a hard limit) answers nothing until a reset
                 raise JobFailed(f"{link.name}: controller alarm {describe(line)} at the end of the job")
         if st and st["state"] in ("Idle", "Check"):  # in check mode nothing moves: answered is done
             return st
         if st and st["state"] == "Alarm":
+            safe_stop(link)
             raise JobFailed(f"{link.name}: controller in Alarm at the end of the job")
         time.sleep(1.0 / poll_hz if poll_hz > 0 else 0.1)
     safe_stop(link)

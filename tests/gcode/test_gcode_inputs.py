@@ -204,7 +204,8 @@ def test_svg_use_elements_are_cut_where_they_are_placed(tmp_path):
 @pytest.mark.parametrize("element, place", [('<path d="M 10 10 L NaN 20 L 30 30 Z"/>', "line 1, d"),
                                             ('<polygon points="10,10 nan,20 30,30"/>', "line 1, points"),
                                             ('<rect width="10" height="10" transform="scale(NaN)"/>', "line 1, transform"),
-                                            ('<path d="M 10 10 L 1e400 20 L 30 30 Z"/>', "line 1, d")])
+                                            ('<path d="M 10 10 L 1e400 20 L 30 30 Z"/>', "line 1, d"),
+                                            ('<circle cx="50" cy="50" r="1e300"/>', "line 1, r")])
 def test_svg_geometry_that_is_not_finite_is_named(tmp_path, element, place):
     # svgelements had dropped such an element without a word (or ignored the transform), or emptied the document
     from gcode.vector import read_svg
@@ -213,7 +214,9 @@ def test_svg_geometry_that_is_not_finite_is_named(tmp_path, element, place):
     f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg"><rect width="20" height="20"/>{element}</svg>')
     with pytest.raises(InputError) as e:
         read_svg(f)
-    assert e.value.place == place and "not finite" in e.value.problem, e.value.line()
+    # r="1e300" had emptied the document ("no closed contour")
+    assert e.value.place == place and ("not finite" in e.value.problem or "beyond 1e+09" in e.value.problem), \
+        e.value.line()
     f.write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 1e2 0 L 0 1.5e+1 Z"/></svg>')
     assert len(read_svg(f)["pieces"]) == 1  # exponents that are finite are numbers
 

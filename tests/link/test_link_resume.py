@@ -244,3 +244,23 @@ def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tm
         if m.index >= resumed:
             mid = ((m.before.x + m.after.x) / 2, (m.before.y + m.after.y) / 2, 0.0)
             assert min(math.dist(mid, p) for p in on) < 0.1, m.index
+
+
+def test_an_alarm_after_the_last_line_is_answered_is_recorded_for_the_resume(tmp_path, run_kerf):
+    # every line answered, the last cut still running when the hard limit trips: the alarm comes while the sender
+    # waits for Idle, which had not recorded it, so the resume trusted the position
+    from host.errors import JobFailed
+
+    job = tmp_path / "line.nc"
+    job.write_text("G21G90\nM4S1000\nG0X10Y10\nG1X60F600\n")  # no M5 after it: M5 waits for the cut to end
+    c = Controller(tmp_path, "--speed", "1").start()
+    try:
+        configure(c, "$21=1")
+        threading.Timer(1.5, lambda: c.command("limit x 1")).start()
+        with pytest.raises(JobFailed, match="ALARM:1.*at the end of the job"):
+            send_job(job, c.port)
+        c.command("limit x 0")
+        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+    finally:
+        c.stop()
+    assert r.returncode == 3 and "stopped on a hard limit (ALARM:1)" in r.stderr, r.stderr
