@@ -158,3 +158,14 @@ class CellMonitor:
                         we_held = False
                     clear_since = None
             self._stop.wait(self.period_s)
+
+
+def cell_monitor(cell, link, need_air, auto_resume_s, progress):
+    """The monitor a job (or its resume) runs under: a CellMonitor of `cell`, its events announced on the progress
+    display as they happen, or a do-nothing context without a cell."""
+    import contextlib
+
+    if not cell:
+        return contextlib.nullcontext()
+    return CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,
+                       announce=getattr(progress, "note", None))

@@ -204,10 +204,9 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
 
     With `cell` the cell's interlocks are checked before the controller is touched (settling sends cycle start to a
     held job) and watched while the rest is cut, as `kerf send` does: resuming had cut on with extraction failed."""
-    import contextlib
     from pathlib import Path
 
-    from host.link.cellio import CellMonitor
+    from host.link.cellio import cell_monitor
     from host.link.cellio import preflight as cell_preflight
 
     job_path = Path(job_path)
@@ -237,7 +236,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         # it: the halt was immediate and steps may have been lost. Home first where homing is enabled
         alarm = journal.meta("alarm")
         halted = reset_seen and alarm in UNSURE_ALARMS
-        homing = halted and int(read_settings(link).get(22, 0)) == 1
+        homing = homing_enabled(link) if halted or position_lost else False
         if halted and not homing and alarm == "ALARM:1":
             raise MachineFault(f"{link.name}: the job stopped on a hard limit ({alarm}); GRBL cannot keep its position "
                                "through that and homing is not enabled ($22=0): home the machine by hand, then "
@@ -247,9 +246,10 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
                  "homing, $22=0): if the machine lost steps, the rest of the job is cut out of place")
         if position_lost or (halted and homing):
             position_lost = True
-            if not home(link):
+            if not homing:
                 raise MachineFault(f"{link.name}: the controller restarted and lost its position, and homing is "
                                    "not enabled ($22=0); home the machine by hand and resume with care")
+            home(link)
             status, _ = settle(link)
             mpos = status.get("MPos")
             pos = tuple(m - o for m, o in zip(mpos, wco))
@@ -259,9 +259,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         journal.set_meta("alarm", "")  # dealt with: the next resume judges the next stop
         journal.event("resume", f"from line {start + 1} at {pos}")
         lines = [(None, t) for t in pre] + [(k, texts[k]) for k in range(start, len(texts))]
-        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,
-                              announce=getattr(progress, "note", None)) if cell \
-            else contextlib.nullcontext()
+        monitor = cell_monitor(cell, link, need_air, auto_resume_s, progress)
         try:
             with monitor:
                 result = grbl.stream(link, lines, rx_size=link.info.get("rx_size", grbl.RX_BUFFER) if link.info else 128,
@@ -277,12 +275,13 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         link.close()
 
 
+def homing_enabled(link):
+    return int(read_settings(link).get(22, 0)) == 1
+
+
 def home(link):
-    """Home the machine when homing is enabled ($22=1); False when it is not."""
-    if int(read_settings(link).get(22, 0)) != 1:
-        return False
+    """Home the machine ($H; homing enabled, homing_enabled)."""
     link.write(b"$H\n")
     answer = collect_answer(link, timeout=120)[-1]
     if answer != "ok":
         raise JobFailed(f"{link.name}: homing failed: {answer}")
-    return True

@@ -19,7 +19,7 @@ def read_program(job_path, rx_size=grbl.RX_BUFFER):
 def send_job(job_path, port, baud=115200, *, check=False, send_response=False, cell=None, journal_path=None,
              progress=None, poll_hz=5.0, need_air=True, timeout=5.0, auto_resume_s=None, keys=False):
     """Stream a G-code file to the GRBL controller at `port`; returns grbl.StreamResult."""
-    from host.link.cellio import CellMonitor
+    from host.link.cellio import cell_monitor
     from host.link.cellio import preflight as cell_preflight
 
     src = read_program(job_path)
@@ -40,9 +40,7 @@ def send_job(job_path, port, baud=115200, *, check=False, send_response=False, c
             cell_preflight(cell, need_air=need_air)
         journal = Journal.create(journal_file, job_path, src)
         journal.planner_blocks = link.info.get("planner_blocks")
-        monitor = CellMonitor(cell, link, need_air=need_air, auto_resume_s=auto_resume_s,
-                              announce=getattr(progress, "note", None)) if cell \
-            else contextlib.nullcontext()
+        monitor = cell_monitor(cell, link, need_air, auto_resume_s, progress)
         from host.link.keys import KeyReader
 
         key_reader = KeyReader(link) if keys else contextlib.nullcontext()

@@ -147,21 +147,18 @@ def test_resume_after_a_controller_reset_mid_cut(tmp_path, run_kerf):
     assert_cut_once(c.trace, job.read_text())
 
 
-def test_a_resume_after_a_hard_limit_is_refused_without_homing(tmp_path, run_kerf):
+def test_a_resume_after_a_hard_limit_is_refused_without_homing(tmp_path, run_kerf, realtime_controller):
     # GRBL halts at once on a hard limit and cannot vouch for its position (ALARM:1); the resume had trusted it
     from host.errors import JobFailed
 
     job = tmp_path / "grid.nc"
     job.write_text(grid_job())
-    c = Controller(tmp_path, "--speed", "1").start()
-    try:
-        configure(c, "$21=1")  # hard limits on (off by default, as in GRBL)
-        with pytest.raises(JobFailed, match="ALARM:1"):
-            send_job(job, c.port, progress=once_after(30, c, "limit x 1"))
-        c.command("limit x 0")
-        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
-    finally:
-        c.stop()
+    c = realtime_controller
+    configure(c, "$21=1")  # hard limits on (off by default, as in GRBL)
+    with pytest.raises(JobFailed, match="ALARM:1"):
+        send_job(job, c.port, progress=once_after(30, c, "limit x 1"))
+    c.command("limit x 0")
+    r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
     assert r.returncode == 3 and "stopped on a hard limit (ALARM:1)" in r.stderr and "$22=0" in r.stderr, r.stderr
 
 
@@ -197,7 +194,7 @@ def test_resume_after_a_reset_where_a_later_rapid_crosses_the_stop_point(tmp_pat
     assert_cut_once(c.trace, job.read_text())
 
 
-def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tmp_path, run_kerf):
+def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tmp_path, run_kerf, realtime_controller):
     # ALARM:3: GRBL keeps its position but cannot vouch for it; with homing on ($22=1) the resume homes and takes the
     # stop point from the journal's last status report (polled at 5 Hz, so before the real stop): a stretch may be cut
     # again, nothing is skipped
@@ -211,15 +208,13 @@ def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tm
 
     job = tmp_path / "grid.nc"
     job.write_text(grid_job())
-    c = Controller(tmp_path, "--speed", "1").start()
-    try:
-        configure(c, "$22=1", "$X", "$H")
-        with pytest.raises(JobFailed, match="ALARM:3"):
-            send_job(job, c.port, progress=once_after(30, c, "reset"))
-        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
-        assert r.returncode == 0 and "position is trusted" not in r.stderr, r.stderr
-    finally:
-        c.stop()
+    c = realtime_controller
+    configure(c, "$22=1", "$X", "$H")
+    with pytest.raises(JobFailed, match="ALARM:3"):
+        send_job(job, c.port, progress=once_after(30, c, "reset"))
+    r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+    assert r.returncode == 0 and "position is trusted" not in r.stderr, r.stderr
+    c.stop()  # the trace is complete once the firmware has quit
     trace = read_trace(c.trace)
     assert violations(trace, job.read_text()) == []
     states = trace["state"]
@@ -246,21 +241,18 @@ def test_a_resume_after_a_reset_in_motion_homes_first_where_homing_is_enabled(tm
             assert min(math.dist(mid, p) for p in on) < 0.1, m.index
 
 
-def test_an_alarm_after_the_last_line_is_answered_is_recorded_for_the_resume(tmp_path, run_kerf):
+def test_an_alarm_after_the_last_line_is_answered_is_recorded_for_the_resume(tmp_path, run_kerf, realtime_controller):
     # every line answered, the last cut still running when the hard limit trips: the alarm comes while the sender
     # waits for Idle, which had not recorded it, so the resume trusted the position
     from host.errors import JobFailed
 
     job = tmp_path / "line.nc"
     job.write_text("G21G90\nM4S1000\nG0X10Y10\nG1X60F600\n")  # no M5 after it: M5 waits for the cut to end
-    c = Controller(tmp_path, "--speed", "1").start()
-    try:
-        configure(c, "$21=1")
-        threading.Timer(1.5, lambda: c.command("limit x 1")).start()
-        with pytest.raises(JobFailed, match="ALARM:1.*at the end of the job"):
-            send_job(job, c.port)
-        c.command("limit x 0")
-        r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
-    finally:
-        c.stop()
+    c = realtime_controller
+    configure(c, "$21=1")
+    threading.Timer(1.5, lambda: c.command("limit x 1")).start()
+    with pytest.raises(JobFailed, match="ALARM:1.*at the end of the job"):
+        send_job(job, c.port)
+    c.command("limit x 0")
+    r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
     assert r.returncode == 3 and "stopped on a hard limit (ALARM:1)" in r.stderr, r.stderr
