@@ -103,6 +103,8 @@ def test_one_step_staircase_is_found_with_the_default_resolution():
     assert sum(st["segments"]) == 100
     assert all(v >= 0.99 for v in st["iou"]), st["iou"]
     assert st["max_angle_error_deg"] < 0.1
+    # each piece is a one-step staircase: six corners, not the 2 × 50 samples of the search's segments
+    assert sorted(len(p["outline"]) for p in doc["pieces"]) == [6, 6], [len(p["outline"]) for p in doc["pieces"]]
 
 
 def test_polygon_resolution_and_interval_minimum():

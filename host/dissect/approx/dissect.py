@@ -703,7 +703,7 @@ def dissect(shapes, K, seed=0, workers=1, time_limit=540.0, allow_flip=False, we
     doc = {
         "format": FORMAT,
         "targets": [shape_doc(s) for s in scaled],
-        "pieces": [{"id": k, "outline": _ccw([[float(a), float(b)] for a, b in p["local"]])} for k, p in enumerate(pieces)],
+        "pieces": [{"id": k, "outline": _piece_outline([[float(a), float(b)] for a, b in p["local"]])} for k, p in enumerate(pieces)],
         "arrangements": [{"target": a, "placements": [
             {"piece": q["piece"], "angle_deg": float(q["angle_deg"]), "offset": [float(q["offset"][0]), float(q["offset"][1])],
              "mirrored": bool(q["mirrored"])} for q in pl]} for a, pl in enumerate(arr)],
@@ -834,7 +834,20 @@ def _screen_one(job):
     return pi, (sols, st)
 
 
-def _ccw(pts):
-    if len(pts) >= 3 and Polygon(pts).exterior.is_ccw is False:
-        pts = pts[::-1]
-    return pts
+def _piece_outline(pts):
+    """A piece's outline counter-clockwise, without the vertices that lie on a straight edge.
+
+    The outlines are sampled at the search's segments (a 10 × 10 piece of a polygon pair had 32
+    vertices, one each 1.25 mm), which the pieces file and the G-code would carry as that many
+    collinear moves.  Vertices off their neighbours' chord by less than 1e-7 of the piece's size are
+    dropped (floating-point noise, not shape); curved outlines keep every vertex."""
+    if len(pts) < 3:
+        return pts
+    poly = Polygon(pts)
+    x0, y0, x1, y1 = poly.bounds
+    lean = poly.simplify(1e-7 * max(x1 - x0, y1 - y0, 1e-12))
+    if lean.geom_type == "Polygon" and lean.is_valid and len(lean.exterior.coords) >= 4:
+        poly = lean
+    ring = poly.exterior
+    pts = [[float(a), float(b)] for a, b in ring.coords[:-1]]
+    return pts if ring.is_ccw else pts[::-1]
