@@ -128,24 +128,28 @@ def material_path(name_or_path, where):
 BOOLEANS = {("tool", "laser_mode"), ("material", "air_assist"), ("material", "coolant")}
 
 
-def _check_number(path, table, key, value):
+def _check_number(path, table, key, value, shown=None):
+    place = f"[{shown or table}] {key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(path, f"[{table}] {key}", f"expected a number, got {value!r}")
+        raise InputError(path, place, f"expected a number, got {value!r}")
     lo, hi = RANGES[(table, key)]
     if isinstance(lo, int) and isinstance(hi, int) and value != int(value):  # counts: 2.5 passes had cut 2
-        raise InputError(path, f"[{table}] {key}", f"expected a whole number, got {value!r}")
+        raise InputError(path, place, f"expected a whole number, got {value!r}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise InputError(path, f"[{table}] {key}", f"value {value} out of range [{lo}, {hi}]")
+        raise InputError(path, place, f"value {value} out of range [{lo}, {hi}]")
 
 
-def _check_ranges(doc, path):
+def _check_ranges(doc, path, shown=None):
+    """Every known value of doc's tables in range and of its kind; `shown` maps a table to the name the
+    file gives it (a material file's "material" table is its [laser] or [router])."""
+    shown = shown or {}
     for (table, key) in RANGES:
         if key in doc.get(table, {}):
-            _check_number(path, table, key, doc[table][key])
+            _check_number(path, table, key, doc[table][key], shown.get(table))
     for table, key in BOOLEANS:
         value = doc.get(table, {}).get(key)
         if value is not None and not isinstance(value, bool):
-            raise InputError(path, f"[{table}] {key}", f"expected true or false, got {value!r}")
+            raise InputError(path, f"[{shown.get(table, table)}] {key}", f"expected true or false, got {value!r}")
 
 
 def _pair(path, place, value, lo=0.0, hi=100000.0):
@@ -212,25 +216,33 @@ def resolve_profile(name_or_path, material=None, overrides=None):
         raise InputError(path, "[sheet] material", "no material given (profile or --material)")
     mat_file = material_path(mat_name, (path, "[sheet] material") if material is None else (None, "--material"))
     mat = _material_settings(read_toml(mat_file), kind, mat_file)
-    mat.update(doc.get("material", {}) if isinstance(doc.get("material"), dict) else {})
+    # each value checked where it is written: the material file's before the profile's [material] overrides it
+    _check_ranges({"material": mat}, mat_file, shown={"material": kind})
+    own = doc.get("material") if isinstance(doc.get("material"), dict) else {}
+    mat.update(own)
     doc["material"] = mat
     sheet["material"] = mat["name"]
     _check_ranges(doc, path)
-    _check_ranges({"material": mat}, mat_file)
-    _finish_tool(doc, path)
+
+    def written(key):
+        """(file, place) of a material setting: the profile's [material] where it sets it, else the material file."""
+        return (path, f"[material] {key}") if key in own else (mat_file, f"[{kind}] {key}")
+
+    _finish_tool(doc, path, written)
     doc["source"] = str(path)
     return doc
 
 
-def _finish_tool(doc, path):
-    """Derive the values emitters use: kerf width, S values, pass depths."""
+def _finish_tool(doc, path, written):
+    """Derive the values emitters use: kerf width, S values, pass depths.  `written(key)`: the file and
+    place of a material setting, for the messages."""
     tool, mat = doc["tool"], doc["material"]
     mat.setdefault("passes", 1)
     mat.setdefault("air_assist", False)
     if tool["kind"] == "laser":
         for key in ("power_pct", "feed_mm_min", "kerf_mm"):
             if key not in mat:
-                raise InputError(path, f"[material] {key}", "missing laser setting")
+                raise InputError(*written(key), "missing laser setting")
         tool.setdefault("laser_mode", True)
         tool.setdefault("power_mode", "M4")
         if tool["power_mode"] not in ("M3", "M4"):
@@ -244,18 +256,18 @@ def _finish_tool(doc, path):
         mat["engrave_power_s"] = round(tool["max_s"] * mat["engrave_power_pct"] / 100.0, 3)
         mat["frame_power_s"] = round(tool["max_s"] * doc["cam"]["frame_power_pct"] / 100.0, 3)
         if mat["feed_mm_min"] > doc["machine"]["max_feed_mm_min"]:
-            raise InputError(path, "[material] feed_mm_min", f"value {mat['feed_mm_min']} exceeds the machine's "
+            raise InputError(*written("feed_mm_min"), f"value {mat['feed_mm_min']} exceeds the machine's "
                              f"max_feed_mm_min {doc['machine']['max_feed_mm_min']}")
     else:
         for key in ("rpm", "feed_mm_min", "plunge_mm_min", "step_down_mm"):
             if key not in mat:
-                raise InputError(path, f"[material] {key}", "missing router setting")
+                raise InputError(*written(key), "missing router setting")
         if "tool_diameter_mm" not in tool:
             raise InputError(path, "[tool] tool_diameter_mm", "missing tool diameter")
         tool["kerf_mm"] = float(tool["tool_diameter_mm"])
         lo, hi = tool.get("rpm_min", 0), tool.get("rpm_max", mat["rpm"])
         if not lo <= mat["rpm"] <= hi:
-            raise InputError(path, "[material] rpm", f"value {mat['rpm']} outside the spindle's range [{lo}, {hi}]")
+            raise InputError(*written("rpm"), f"value {mat['rpm']} outside the spindle's range [{lo}, {hi}]")
         depth = float(doc["sheet"]["thickness"])
         tab_level = depth - float(doc["cam"]["tab_height_mm"]) if int(doc["cam"].get("tabs", 0)) > 0 else None
         mat["pass_depths_mm"] = pass_depths(depth, float(mat["step_down_mm"]), tab_level)
