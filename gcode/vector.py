@@ -6,7 +6,9 @@ contours by containment: a contour inside an even number of others is a piece ou
 inside an odd number is a hole of the innermost outline around it (an island inside a hole
 is a piece again).  Engraving: elements on a layer/group whose name contains "engrave", or
 stroked pure blue (SVG #0000ff, DXF colour 5); they stay open polylines of the piece they
-lie in.
+lie in.  What a viewer does not draw is not cut either, with a warning: SVG elements that are
+hidden (display: none, visibility: hidden) and DXF entities on layers that are off, frozen or set
+not to plot (a reference frame on such a layer had been cut as a part).
 
 SVG units: svgelements resolves transforms, viewBox and units to CSS pixels at 96 per inch;
 kerf converts them to mm.  A document with no width/height is taken to be drawn in mm
@@ -181,6 +183,8 @@ def _svg_walk(node, engrave_ctx, out, skipped):
         eng = engrave_ctx or "engrave" in name.lower()
         if isinstance(child, (se.Group, se.Use)):  # a <use> holds its reference's shapes, placed (it had been dropped)
             _svg_walk(child, eng, out, skipped)
+        elif isinstance(child, se.Shape) and child.values.get("visibility") in ("hidden", "collapse"):
+            skipped["hidden"] += 1  # not drawn (svgelements leaves out display: none itself); inherited from groups
         elif isinstance(child, se.Shape):
             stroke = getattr(child, "stroke", None)
             blue = stroke is not None and stroke.value is not None and str(stroke.hex).lower() in ("#0000ff", "#00f")
@@ -281,7 +285,11 @@ def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
     height = float(doc.height) * k if width is not None and doc.height else 0.0
     shapes, skipped = [], collections.Counter()
     _svg_walk(doc, False, shapes, skipped)
+    hidden = skipped.pop("hidden", 0)
     _warn_skipped(path, skipped, "element", "elements")
+    if hidden:
+        warn(path, None, f"{hidden} hidden element{' is' if hidden == 1 else 's are'} not cut or engraved "
+             "(visibility: hidden)")
     closed_rings, open_lines, engraves = [], [], []
     for shape, eng in shapes:
         for pts, closed in _svg_subpaths(shape, tolerance / k):
@@ -301,13 +309,26 @@ def read_svg(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
 
 # ---------------------------------------------------------------- DXF
 
-def _dxf_entities(msp):
-    """Model-space entities with INSERTs expanded (recursively, transforms applied)."""
+def _hidden_layers(doc):
+    """Names (lower case, as DXF compares them) of the layers that are off, frozen or not plotted: CAD shows and
+    plots none of their entities, and a construction or reference layer is commonly kept that way."""
+    return {layer.dxf.name.lower() for layer in doc.layers
+            if layer.is_off() or layer.is_frozen() or not layer.dxf.get("plot", 1)}
+
+
+def _dxf_entities(msp, hidden=frozenset(), skipped=None):
+    """Model-space entities with INSERTs expanded (recursively, transforms applied); those on a `hidden` layer (a
+    block reference on one hides its whole block) are counted in `skipped` by layer instead."""
     for e in msp:
+        layer = str(e.dxf.get("layer", "0"))
+        if layer.lower() in hidden:
+            if skipped is not None:
+                skipped[layer] += 1
+            continue
         if e.dxftype() == "INSERT":
             # a MINSERT (rows × columns of the block) had given its first copy only
             for copy in (e.multi_insert() if e.mcount > 1 else [e]):
-                yield from _dxf_entities(copy.virtual_entities())
+                yield from _dxf_entities(copy.virtual_entities(), hidden, skipped)
         else:
             yield e
 
@@ -380,8 +401,8 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
         raise InputError(path, "$INSUNITS", f"unknown units code {units} (kerf reads 0, 1, 2, 4, 5, 6)")
     k = DXF_UNITS[units]
     closed_rings, open_lines, engraves = [], [], []
-    skipped = collections.Counter()
-    for e in _dxf_entities(doc.modelspace()):
+    skipped, hidden = collections.Counter(), collections.Counter()
+    for e in _dxf_entities(doc.modelspace(), _hidden_layers(doc), hidden):
         if e.dxftype() not in DXF_CONTOURS:
             skipped[e.dxftype()] += 1
             continue
@@ -404,6 +425,12 @@ def read_dxf(path, tolerance=0.02, repair=False, repair_hint=REPAIR_HINT):
             else:
                 open_lines.append(pts)
     _warn_skipped(path, skipped, "entity", "entities")
+    if hidden:
+        n = sum(hidden.values())
+        names = ", ".join(repr(name) for name in sorted(hidden))
+        many = len(hidden) > 1
+        warn(path, None, f"{n} {'entity' if n == 1 else 'entities'} on layer{'s' if many else ''} {names} not cut or "
+             f"engraved: {'those layers are' if many else 'the layer is'} off, frozen or set not to plot")
     joined, still_open = join_open(open_lines, max(tolerance, 1e-3))
     _check_open(still_open, path, "entity")
     return pieces_doc(group_contours(closed_rings + joined, engraves, path, repair, repair_hint), source=path.name)

@@ -240,3 +240,45 @@ def test_text_and_other_shapes_kerf_does_not_cut_are_named_in_a_warning(tmp_path
     assert len(read_parts(dxf)) == 1
     assert capsys.readouterr().err == (f"kerf: warning: {dxf}: 1 TEXT entity is not cut or engraved (draw text as "
                                        "paths, other shapes as lines or curves)\n")
+
+
+def test_dxf_layers_that_are_off_frozen_or_not_plotted_are_not_cut(tmp_path, capsys):
+    # a reference frame on a layer turned off had been cut as a part (CAD shows and plots none of it)
+    import ezdxf
+
+    d = ezdxf.new(units=4)
+    for name in ("REF", "Frozen", "NoPlot", "Blocks"):
+        d.layers.add(name)
+    d.layers.get("REF").off()
+    d.layers.get("Frozen").freeze()
+    d.layers.get("NoPlot").dxf.plot = 0
+    d.layers.get("Blocks").freeze()
+    m = d.modelspace()
+    m.add_lwpolyline([(0, 0), (40, 0), (40, 20), (0, 20)], close=True)
+    m.add_lwpolyline([(-10, -10), (100, -10), (100, 100), (-10, 100)], close=True, dxfattribs={"layer": "REF"})
+    m.add_circle((60, 60), 5, dxfattribs={"layer": "frozen"})  # layer names compare without case, as in CAD
+    m.add_circle((80, 80), 5, dxfattribs={"layer": "NoPlot"})
+    blk = d.blocks.new("B")
+    blk.add_circle((0, 0), 5)
+    m.add_blockref("B", (60, 20), dxfattribs={"layer": "Blocks"})  # the whole block is on a frozen layer
+    m.add_blockref("B", (60, 40))
+    dxf = tmp_path / "layers.dxf"
+    d.saveas(dxf)
+    parts = read_parts(dxf)
+    assert sorted(_area(p) for p in parts) == pytest.approx([3.14159265 * 25, 800], rel=2e-3)
+    assert capsys.readouterr().err == (f"kerf: warning: {dxf}: 4 entities on layers 'Blocks', 'NoPlot', 'REF', 'frozen' "
+                                       "not cut or engraved: those layers are off, frozen or set not to plot\n")
+
+
+def test_svg_elements_that_are_not_drawn_are_not_cut(tmp_path, capsys):
+    # visibility: hidden (inherited, and overridden by a child) had been cut; display: none is left out by svgelements
+    svg = tmp_path / "hidden.svg"
+    svg.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="100mm" viewBox="0 0 100 100">'
+                   '<rect x="10" y="10" width="30" height="20"/>'
+                   '<g visibility="hidden"><rect x="70" y="70" width="10" height="10"/>'
+                   '<rect x="50" y="50" width="10" height="10" visibility="visible"/></g>'
+                   '<rect x="50" y="10" width="10" height="10" style="visibility:hidden"/>'
+                   '<g style="display:none"><rect x="80" y="80" width="5" height="5"/></g></svg>')
+    assert sorted(round(_area(p)) for p in read_parts(svg)) == [100, 600]
+    assert capsys.readouterr().err == (f"kerf: warning: {svg}: 2 hidden elements are not cut or engraved "
+                                       "(visibility: hidden)\n")
