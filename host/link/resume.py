@@ -15,7 +15,9 @@ up to one poll interval of travel may be cut again. Without homing such a resume
 GRBL keeps its position through ALARM:1 (a hard limit) and ALARM:3 (a reset while moving) but cannot vouch for it
 (the stop was immediate; steps may be lost): the sender records the alarm in the journal, and the resume homes first
 as above where homing is enabled; without homing it refuses after ALARM:1 and, after ALARM:3, trusts the position
-and says so.
+and says so. A controller found in alarm that the journal does not name (the alarm came while no sender was running,
+and GRBL prints its number only once) is treated as ALARM:3: homed first where homing is enabled, else trusted with
+a warning that says the cause is unknown.
 """
 import json
 import math
@@ -59,9 +61,10 @@ def work_offset(link):
 
 
 def settle(link, timeout=600.0):
-    """Bring the controller to Idle without losing what it knows; returns (status, reset_seen)."""
+    """Bring the controller to Idle without losing what it knows; returns (status, reset_seen, alarm_seen)."""
     deadline = time.monotonic() + timeout
     reset_seen = link.info and link.info.get("welcome") is not None
+    alarm_seen = False
     while time.monotonic() < deadline:
         st = link.poll_status(1.0)
         if st is None:
@@ -71,9 +74,9 @@ def settle(link, timeout=600.0):
             # answers to lines the last sender left in the controller's buffer are not ours
             while link.next_response(0.1) is not None:
                 pass
-            return st, reset_seen
+            return st, reset_seen, alarm_seen
         if state == "Alarm":
-            reset_seen = True
+            reset_seen = alarm_seen = True
             link.write(b"$X\n")
             collect_answer(link)
         elif state in ("Hold", "Door") and st.get("substate") == "0":
@@ -223,7 +226,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         cell_preflight(cell, need_air=need_air)
     link = grbl.connect(port, baud, timeout)
     try:
-        status, reset_seen = settle(link)
+        status, reset_seen, alarm_seen = settle(link)
         if link.info and link.info.get("planner_blocks"):
             journal.planner_blocks = link.info["planner_blocks"]
         wco = work_offset(link)
@@ -235,13 +238,20 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
         # GRBL keeps its position through ALARM:1 (hard limit) and ALARM:3 (reset while moving) but cannot vouch for
         # it: the halt was immediate and steps may have been lost. Home first where homing is enabled
         alarm = journal.meta("alarm")
-        halted = reset_seen and alarm in UNSURE_ALARMS
+        # an alarm the journal does not name came while no sender was running (killed, crashed): GRBL prints its
+        # number once, so which it was is lost — a reset while finishing the buffered lines, or a hard limit
+        unnamed = alarm_seen and not alarm
+        halted = reset_seen and (alarm in UNSURE_ALARMS or unnamed)
         homing = homing_enabled(link) if halted or position_lost else False
         if halted and not homing and alarm == "ALARM:1":
             raise MachineFault(f"{link.name}: the job stopped on a hard limit ({alarm}); GRBL cannot keep its position "
                                "through that and homing is not enabled ($22=0): home the machine by hand, then "
                                "resume with care")
-        if halted and not homing:
+        if halted and not homing and unnamed:
+            warn(journal.path, None, "the controller was in alarm and the journal does not say why (no sender was "
+                 "running: a reset while moving or a hard limit); its position is trusted (no homing, $22=0): if the "
+                 "machine lost steps, the rest of the job is cut out of place")
+        elif halted and not homing:
             warn(journal.path, None, f"the controller was reset while moving ({alarm}); its position is trusted (no "
                  "homing, $22=0): if the machine lost steps, the rest of the job is cut out of place")
         if position_lost or (halted and homing):
@@ -250,7 +260,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
                 raise MachineFault(f"{link.name}: the controller restarted and lost its position, and homing is "
                                    "not enabled ($22=0); home the machine by hand and resume with care")
             home(link)
-            status, _ = settle(link)
+            status, _, _ = settle(link)
             mpos = status.get("MPos")
             pos = tuple(m - o for m, o in zip(mpos, wco))
         pre, start, texts = plan_resume(journal, texts, pos, position_trusted=not position_lost)

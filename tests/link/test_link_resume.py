@@ -256,3 +256,28 @@ def test_an_alarm_after_the_last_line_is_answered_is_recorded_for_the_resume(tmp
     c.command("limit x 0")
     r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
     assert r.returncode == 3 and "stopped on a hard limit (ALARM:1)" in r.stderr, r.stderr
+
+
+def test_an_alarm_while_no_sender_ran_is_not_trusted_silently(tmp_path, run_kerf, realtime_controller):
+    # the sender killed (-9), then the reset button while the controller still runs the lines it had buffered: ALARM:3
+    # with nobody to record it; the resume had found the journal without an alarm and trusted the position silently
+    job = tmp_path / "grid.nc"
+    job.write_text(grid_job())
+    c = realtime_controller
+    p = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", c.port, "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    jpath = journal_path_for(job)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and acked(jpath) < 25:
+        time.sleep(0.05)
+    assert p.poll() is None, p.stderr.read()
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    c.command("reset")
+    r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "the controller was in alarm and the journal does not say why" in r.stderr, r.stderr
+    c.stop()
+    trace = read_trace(c.trace)
+    assert "Alarm" in trace["state"]  # the reset came while it moved
+    assert_cut_once(c.trace, job.read_text())
