@@ -41,7 +41,10 @@ def run(args):
     if not (args.stdio or args.pty):
         raise InputError(None, "kerf sim", "say how to reach the controller: --stdio or --pty (or --capture FILE)")
     from hil_sim.serve import serve_pty, serve_stdio
+    from host.fileio import check_outputs
 
+    # the trace is merged into place when the cell stops: a bad path had been found only then, the session's trace lost
+    check_outputs([args.trace], inputs=[args.nvs, args.scenario])
     if args.stdio:
         return serve_stdio(args)
     return serve_pty(args)

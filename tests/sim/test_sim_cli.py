@@ -143,6 +143,17 @@ def test_sim_nvs_is_written_only_over_a_store(tmp_path, run_kerf):
     assert run_kerf("sim", "--stdio", "--nvs", store, input="").returncode == 0  # its own store again
 
 
+@pytest.mark.parametrize("how", ["--pty", "--stdio"])
+def test_sim_trace_that_cannot_be_written_is_refused_before_the_cell_starts(tmp_path, run_kerf, how):
+    # the trace is merged into place when the cell stops: `--pty` had served the whole session and lost its trace
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    for trace, complaint in ((blocker / "t.csv", "cannot make its folder"), (tmp_path, "is a folder")):
+        r = run_kerf("sim", how, "--trace", trace, input="", timeout=20)
+        assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+        assert r.stderr.count("\n") == 1 and complaint in r.stderr and str(trace) in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("rows, complaint", [
     ("0,0,0,0,0,Idle\n\n1,0,0,0,5,Run\n", "line 4: power must be from 0 to 1"),   # before: read as it stood
     ("0,0,0,0,0,Idle\n1,0,0,0,-3,Run\n", "line 3: power must be from 0 to 1"),
