@@ -45,28 +45,57 @@ SHRINK = 1e-6
 
 
 def convex_pieces(poly):
-    """Convex polygons covering `poly` exactly (triangles merged while their union stays convex)."""
+    """Convex polygons covering `poly` exactly: its constrained Delaunay triangles, merged across their shared edges
+    while the union stays convex (Hertel–Mehlhorn: one look at each diagonal, at most 4× the fewest pieces).
+
+    Each diagonal is looked at once, with the two pieces it now separates; the merge of two convex pieces can only
+    turn reflex at the diagonal's ends, so only those two corners are checked.  (Merging any two pieces that shared
+    an edge and restarting after each merge had been cubic in the vertices: a 1 000-point outline nested in 174 s.)"""
     if shapely.equals(poly, poly.convex_hull):
         return [poly]
-    tris = [t for t in shapely.constrained_delaunay_triangles(poly).geoms if t.area > 1e-12]
-    pieces = list(tris)
-    merged = True
-    while merged and len(pieces) > 1:
-        merged = False
-        for i in range(len(pieces)):
-            for j in range(i + 1, len(pieces)):
-                a, b = pieces[i], pieces[j]
-                if a.intersection(b).length <= 1e-9:          # must share an edge
-                    continue
-                u = a.union(b)
-                if u.geom_type == "Polygon" and abs(u.convex_hull.area - u.area) <= 1e-9 * max(u.area, 1.0):
-                    pieces[i] = u.convex_hull
-                    pieces.pop(j)
-                    merged = True
-                    break
-            if merged:
+    cycles = []
+    for t in shapely.constrained_delaunay_triangles(poly).geoms:
+        if t.area <= 1e-12:
+            continue
+        c = [tuple(v) for v in t.exterior.coords[:-1]]
+        cycles.append(c if t.exterior.is_ccw else c[::-1])
+    side = {}  # directed edge of a counter-clockwise triangle -> the triangle
+    for i, c in enumerate(cycles):
+        for k in range(len(c)):
+            side[(c[k], c[(k + 1) % len(c)])] = i
+    parent = list(range(len(cycles)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    pieces = dict(enumerate(cycles))
+    scale = max(1.0, *(abs(v) for v in poly.bounds))
+    tol = 1e-12 * scale * scale
+    for (u, v), i in list(side.items()):
+        j = side.get((v, u))
+        if j is None or u > v:  # a boundary edge, or a diagonal seen from its other side
+            continue
+        a, b = find(i), find(j)
+        pa, pb = pieces[a], pieces[b]
+        ka, kb = pa.index(u), pb.index(v)            # pa runs u → v, pb runs v → u
+        ra = pa[ka + 1:] + pa[:ka + 1]               # v … u
+        rb = pb[kb + 1:] + pb[:kb + 1]               # u … v
+        merged = ra + rb[1:-1]                       # v … u, then pb's corners between u and v
+        n = len(merged)
+        ok = True
+        for at in (0, len(ra) - 1):                  # the diagonal's ends: v, u
+            (x0, y0), (x1, y1), (x2, y2) = merged[at - 1], merged[at], merged[(at + 1) % n]
+            if (x1 - x0) * (y2 - y1) - (y1 - y0) * (x2 - x1) < -tol:
+                ok = False
                 break
-    return pieces
+        if ok:
+            pieces[a] = merged
+            del pieces[b]
+            parent[b] = a
+    return [Polygon(c) for c in pieces.values()]
 
 
 def _vertices(p):

@@ -8,6 +8,7 @@
     utilisation = parts area / area of the rectangle from the sheet's usable corner to the far
     corner of the placed parts.  Goal >= 1.15 x shelf.
 (c) a 500-piece sheet laid out already (`--nest none`) to G-code + sidecar: wall time.  Goal < 2 s.
+(d) dense outlines: one wavy disc of N vertices (a traced drawing) and five squares nested and written: wall time.
 """
 import json
 import sys
@@ -99,8 +100,29 @@ def bench_500(n=500, seed=5):
             "contours": job["stats"]["contours"]}
 
 
+def wavy_disc(n, radius=15.0, waves=20, depth=0.3):
+    """A disc outline of n vertices with `waves` bumps: concave all round, as a traced drawing is."""
+    import math
+    return [[20 + radius * math.cos(2 * math.pi * i / n) + depth * math.sin(2 * waves * math.pi * i / n),
+             20 + radius * math.sin(2 * math.pi * i / n)] for i in range(n)]
+
+
+def bench_dense(sizes=(1000, 8000, 100000)):
+    rows = []
+    for n in sizes:
+        pieces = [{"id": "disc", "outline": wavy_disc(n), "holes": []}] + \
+            [{"id": f"s{k}", "outline": [[0, 0], [10, 0], [10, 10], [0, 10]], "holes": []} for k in range(5)]
+        with tempfile.TemporaryDirectory() as tmp:
+            src = Path(tmp) / "dense.json"
+            src.write_text(json.dumps({"format": "kerf.pieces/1", "units": "mm", "pieces": pieces}))
+            t = time.perf_counter()
+            make_job(src, "grbl-laser", Path(tmp) / "dense.nc", preview=False)
+            rows.append({"vertices": n, "seconds": round(time.perf_counter() - t, 2)})
+    return rows
+
+
 def main():
-    which = sys.argv[1:] or ["travel", "nesting", "500"]
+    which = sys.argv[1:] or ["travel", "nesting", "500", "dense"]
     out = {}
     if "travel" in which:
         out["travel"] = bench_travel()
@@ -112,6 +134,10 @@ def main():
     if "500" in which:
         out["500"] = bench_500()
         print("500 pieces:", out["500"], flush=True)
+    if "dense" in which:
+        out["dense"] = bench_dense()
+        for r in out["dense"]:
+            print("dense:", r, flush=True)
     print(json.dumps(out))
 
 

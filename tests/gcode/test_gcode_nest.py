@@ -118,3 +118,28 @@ def test_holes_before_outlines_in_every_piece(tmp_path):
             if kind == "outline":
                 seen.append(pid)
     assert len(seen) == 5
+
+
+@pytest.mark.parametrize("n", [400, 3000])
+def test_convex_pieces_cover_a_dense_wavy_outline_exactly(n):
+    # the NFPs are built from these; merging had restarted after every merge (cubic: a 1 000-point outline took
+    # 174 s to nest; `make bench-gcode` measures it now)
+    import math
+
+    from shapely.ops import unary_union
+
+    from gcode.nfp import convex_pieces
+
+    ring = [(15 * math.cos(2 * math.pi * i / n) + 0.3 * math.sin(40 * math.pi * i / n), 15 * math.sin(2 * math.pi * i / n))
+            for i in range(n)]
+    poly = Polygon(ring, [[(-3, -3), (-3, 3), (3, 3), (3, -3)]])  # with a hole
+    pieces = convex_pieces(poly)
+    assert all(abs(p.convex_hull.area - p.area) <= 1e-9 * p.area for p in pieces)
+    assert abs(sum(p.area for p in pieces) - poly.area) <= 1e-9 * poly.area        # no overlap between pieces
+    assert unary_union(pieces).symmetric_difference(poly).area <= 1e-9 * poly.area  # and nothing outside or missing
+    # Hertel–Mehlhorn: at most four times the fewest convex pieces, which is at least half the reflex corners + 1
+    coords = list(poly.exterior.coords)[:-1]
+    turns = [(b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+             for a, b, c in zip(coords[-1:] + coords[:-1], coords, coords[1:] + coords[:1])]
+    r = sum(1 for t in turns if t < 0) + 4  # the hole's four corners are reflex in the region
+    assert len(pieces) <= 2 * r + 4, (len(pieces), r)
