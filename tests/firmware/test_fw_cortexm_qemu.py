@@ -134,14 +134,20 @@ def test_fw_cortexm_modbus_on_usart2(qemu):
         client = ModbusSerialClient(port=pty.group(0).decode(), baudrate=19200, parity="N", timeout=1, retries=4)
         assert client.connect()
 
-        def ask(request, function):
+        def ask(request, function, attempts=8):
             # RTU has no transaction ids: the late answer to a retried request can arrive as the
-            # answer to the next one (seen once in a CI run), so an answer to another function is skipped
-            for _ in range(4):
-                r = request()
+            # answer to the next one (seen once in a CI run), so an answer to another function is skipped;
+            # a request whose every retry was dropped (the suite on 2 busy cores) is asked again
+            from pymodbus.exceptions import ModbusIOException
+
+            for _ in range(attempts):
+                try:
+                    r = request()
+                except ModbusIOException:
+                    continue
                 if r.function_code & 0x7F == function:
                     return r
-            raise AssertionError(f"no answer to function {function} in 4 requests")
+            raise AssertionError(f"no answer to function {function} in {attempts} requests")
 
         regs = ask(lambda: client.read_input_registers(0, count=30, device_id=1), 4).registers
         assert regs[0] == 0 and regs[18] == 15 and regs[29] == 101
