@@ -72,6 +72,19 @@ def acked(jpath):
         return 0
 
 
+def kill_9_sender(job, c, after):
+    """`kerf send job` to Controller c in its own process, killed with SIGKILL once `after` lines are acknowledged."""
+    p = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", c.port, "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    jpath = journal_path_for(job)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and acked(jpath) < after:
+        time.sleep(0.05)
+    assert p.poll() is None, p.stderr.read()
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+
+
 class Interrupt(Exception):
     pass
 
@@ -103,15 +116,7 @@ def test_resume_after_kill_9_of_the_sender(tmp_path, run_kerf):
     job.write_text(grid_job())
     c = Controller(tmp_path, "--speed", "1").start()
     try:
-        p = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", c.port, "--quiet"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        jpath = journal_path_for(job)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and acked(jpath) < 25:
-            time.sleep(0.05)
-        assert p.poll() is None, p.stderr.read()
-        p.send_signal(signal.SIGKILL)
-        p.wait()
+        kill_9_sender(job, c, after=25)
         r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
         assert r.returncode == 0, r.stderr
     finally:
@@ -264,15 +269,7 @@ def test_an_alarm_while_no_sender_ran_is_not_trusted_silently(tmp_path, run_kerf
     job = tmp_path / "grid.nc"
     job.write_text(grid_job())
     c = realtime_controller
-    p = subprocess.Popen([sys.executable, "-m", "host.cli", "send", str(job), "--port", c.port, "--quiet"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    jpath = journal_path_for(job)
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and acked(jpath) < 25:
-        time.sleep(0.05)
-    assert p.poll() is None, p.stderr.read()
-    p.send_signal(signal.SIGKILL)
-    p.wait()
+    kill_9_sender(job, c, after=25)
     c.command("reset")
     r = run_kerf("send", job, "--port", c.port, "--resume", "--quiet")
     assert r.returncode == 0, r.stderr
