@@ -50,7 +50,7 @@ def convex_pieces(poly):
 
     Each diagonal is looked at once, with the two pieces it now separates; the merge of two convex pieces can only
     turn reflex at the diagonal's ends, so only those two corners are checked.  (Merging any two pieces that shared
-    an edge and restarting after each merge had been cubic in the vertices: a 1 000-point outline nested in 174 s.)"""
+    an edge and restarting after each merge had been cubic in the vertices: a 1 000-point outline took 205 s to nest.)"""
     if shapely.equals(poly, poly.convex_hull):
         return [poly]
     cycles = []

@@ -123,7 +123,7 @@ def test_holes_before_outlines_in_every_piece(tmp_path):
 @pytest.mark.parametrize("n", [400, 3000])
 def test_convex_pieces_cover_a_dense_wavy_outline_exactly(n):
     # the NFPs are built from these; merging had restarted after every merge (cubic: a 1 000-point outline took
-    # 174 s to nest; `make bench-gcode` measures it now)
+    # 205 s to nest; `make bench-gcode` measures it now)
     import math
 
     from shapely.ops import unary_union
