@@ -88,18 +88,36 @@ def settle(link, timeout=600.0):
     raise MachineFault(f"{link.name}: controller did not settle to Idle within {timeout:g} s")
 
 
-def locate(pos, transitions, first, last):
+def _ends_at(pos, state):
+    return math.dist(pos, (state.x, state.y, state.z)) <= END_TOL_MM
+
+
+def locate(pos, transitions, first, last, stopped=False):
     """Where a controller at work position `pos` stands in lines first..last.
 
     Returns (k, partial): partial False — it stopped at the end of line k (k = first-1 when
-    none of them ran); partial True — it stopped part way along line k."""
+    none of them ran); partial True — it stopped part way along line k.
+
+    `stopped`: the controller was reset (or halted) part way, so lines after its stop never ran, and of the lines
+    that end or pass where it stands the earliest is taken (a wrong earliest only cuts again what was cut).  A
+    closed contour ends where the rapid to it ended: a reset at the start of a square had been read as the end of
+    the square's last edge, and the whole square was skipped.  Otherwise the controller ran every line it received
+    and stands at the end of the last: the latest line ending here."""
+    if stopped:
+        if first > 0 and _ends_at(pos, transitions[first - 1][1]):
+            return first - 1, False
+        for k in range(first, last + 1):
+            before, after = transitions[k]
+            if _ends_at(pos, after):
+                return k, False
+            if modal.distance_to_move(pos, before, after) <= PATH_TOL_MM:
+                return k, True
+        return None, None
     for k in range(last, first - 1, -1):
-        before, after = transitions[k]
-        if math.dist(pos, (after.x, after.y, after.z)) <= END_TOL_MM:
+        if _ends_at(pos, transitions[k][1]):
             # several lines may end here (non-motion lines): the first of the run that ends here
-            while k > first and math.dist(pos, (transitions[k - 1][1].x, transitions[k - 1][1].y,
-                                                transitions[k - 1][1].z)) <= END_TOL_MM \
-                    and (transitions[k][0].x, transitions[k][0].y, transitions[k][0].z) == \
+            while k > first and _ends_at(pos, transitions[k - 1][1]) and \
+                    (transitions[k][0].x, transitions[k][0].y, transitions[k][0].z) == \
                     (transitions[k][1].x, transitions[k][1].y, transitions[k][1].z):
                 k -= 1
             return k, False
@@ -110,10 +128,8 @@ def locate(pos, transitions, first, last):
         before, after = transitions[k]
         if modal.distance_to_move(pos, before, after) <= PATH_TOL_MM:
             return k, True
-    if first > 0:
-        b = transitions[first - 1][1]
-        if math.dist(pos, (b.x, b.y, b.z)) <= END_TOL_MM:
-            return first - 1, False
+    if first > 0 and _ends_at(pos, transitions[first - 1][1]):
+        return first - 1, False
     return None, None
 
 
@@ -157,12 +173,13 @@ def continuation(before, after, pos):
     return f"{'G0' if after.motion == 'G0' else 'G1'}X{x}Y{y}Z{z}"
 
 
-def plan_resume(journal, texts, pos, position_trusted):
-    """The lines to send to continue the job from work position `pos`, and the index resumed from."""
+def plan_resume(journal, texts, pos, position_trusted, stopped=False):
+    """The lines to send to continue the job from work position `pos`, and the index resumed from.
+    `stopped`: the controller was reset part way (locate)."""
     transitions = modal.states(texts)
     done = journal.last_with_state(DONE)
     sent = journal.last_with_state(SENT)
-    k, partial = locate(pos, transitions, done + 1, max(sent, done + 1) if sent >= 0 else done + 1) \
+    k, partial = locate(pos, transitions, done + 1, max(sent, done + 1) if sent >= 0 else done + 1, stopped) \
         if position_trusted else (None, None)
     if k is None:
         if position_trusted:
@@ -172,7 +189,7 @@ def plan_resume(journal, texts, pos, position_trusted):
         if not last or "MPos" not in last:
             raise MachineFault("position lost and no status in the journal; cannot resume safely")
         approx = tuple(last.get("WPos") or last["MPos"])
-        k, partial = locate(approx, transitions, done + 1, max(sent, done + 1))
+        k, partial = locate(approx, transitions, done + 1, max(sent, done + 1), stopped)
         if k is None:
             k, partial = done + 1, True
             approx = (transitions[k][0].x, transitions[k][0].y, transitions[k][0].z)
@@ -263,7 +280,7 @@ def resume_file(job_path, port, baud=115200, journal_path=None, progress=None, t
             status, _, _ = settle(link)
             mpos = status.get("MPos")
             pos = tuple(m - o for m, o in zip(mpos, wco))
-        pre, start, texts = plan_resume(journal, texts, pos, position_trusted=not position_lost)
+        pre, start, texts = plan_resume(journal, texts, pos, position_trusted=not position_lost, stopped=bool(reset_seen))
         journal.mark_done_through(start - 1)
         journal.mark_pending_from(start)
         journal.set_meta("alarm", "")  # dealt with: the next resume judges the next stop

@@ -116,3 +116,31 @@ def test_program_lines_refuse_real_time_bytes(line):
         grbl.program_lines(f"G21\n{line}\n", source="job.nc")
     assert str(e.value).startswith("job.nc: line 2: real-time or control byte")
     assert grbl.program_lines("G21 (is it on? yes!)\nG0X1 ; stop~\n") == [(1, "G21"), (2, "G0X1")]
+
+
+def test_a_reset_at_the_start_of_a_closed_contour_resumes_with_the_contour():
+    # a square starts and ends at one point: a controller reset there (the rapid to it done, the square not begun)
+    # had been read as standing at the end of the square's last edge, and the resume skipped the whole square
+    texts = ["G21G90", "M4S0", "G0X10Y10", "S1000", "G1X18F2400", "G1Y18", "G1X10", "G1Y10", "S0", "G0X30Y10"]
+    tr = modal.states(texts)
+    assert locate((10, 10, 0), tr, 2, 9, stopped=True) == (2, False)   # after the rapid: the square comes next
+    assert locate((14, 18, 0), tr, 2, 9, stopped=True) == (6, True)
+    assert locate((10, 10, 0), tr, 3, 9, stopped=True) == (2, False)   # the end of the last line done
+    # without a reset the controller ran every line it had: it stands at the end of the last one ending here
+    assert locate((10, 10, 0), tr, 2, 8) == (7, False)
+
+
+def test_plan_resume_after_a_reset_at_the_start_of_a_square(tmp_path):
+    job = tmp_path / "j.nc"
+    texts = ["G21G90", "M4S0", "G0X10Y10", "S1000", "G1X18F2400", "G1Y18", "G1X10", "G1Y10", "S0", "M5"]
+    job.write_text("\n".join(texts))
+    j = Journal.create(tmp_path / "j.sqlite", job, list(enumerate(texts, 1)))
+    j.mark_sent(list(range(10)))
+    for k in range(2):
+        j.mark_acked(k)
+    j.mark_done_through(1)
+    _, start, _ = plan_resume(j, texts, (10, 10, 0), position_trusted=True, stopped=True)
+    assert start == 3   # S1000 and the four edges
+    _, start, _ = plan_resume(j, texts, (10, 10, 0), position_trusted=True)
+    assert start == 8   # no reset: every line it had ran, the square too
+    j.close()
