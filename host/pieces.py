@@ -40,6 +40,26 @@ def polygon(p):
     return Polygon(p["outline"], p.get("holes") or [])
 
 
+ZERO_WIDTH = 1e-7  # of a polygon's size: narrower than this a spike or sliver is floating-point noise, not material
+
+
+def zero_width_at(poly):
+    """A point of a valid polygon's boundary where it has no width — a spike out and back along one line, or the whole
+    polygon a sliver of no area — or None.  Floating-point noise keeps such a polygon valid, until a rotation (nesting)
+    makes it cross itself; snapped to a grid of ZERO_WIDTH of its size, such parts vanish."""
+    import shapely
+
+    x0, y0, x1, y1 = poly.bounds
+    grid = ZERO_WIDTH * max(x1 - x0, y1 - y0, 1e-300)
+    snapped = shapely.set_precision(poly, grid)
+    if snapped.is_empty or snapped.area <= 0:
+        return poly.representative_point() if not poly.is_empty else None
+    lost = poly.boundary.difference(snapped.boundary.buffer(10 * grid))
+    if lost.length <= 100 * grid:
+        return None
+    return lost.representative_point() if hasattr(lost, "representative_point") else lost.centroid
+
+
 def repair_piece(p):
     """The piece with a self-intersecting outline made valid (shapely make_valid), keeping the largest
     polygon of the result; its holes come along.  Used by `kerf gcode --repair`."""
@@ -137,6 +157,10 @@ def validate_pieces(doc, path, repair=False):
                 continue
             from shapely.validation import explain_validity
             raise InputError(path, f"{where} (id {pid})", f"invalid outline: {explain_validity(poly)}")
+        at = zero_width_at(poly)
+        if at is not None:  # (it had been nested and cut, and its job's sidecar then refused by verification)
+            raise InputError(path, f"{where} (id {pid})", f"the outline has a part of no width (a spike or a sliver) "
+                             f"at ({at.x:.6g}, {at.y:.6g})")
     return doc
 
 

@@ -307,3 +307,18 @@ assert [list(k.signatures) for k in kernels] == warm, ([list(k.signatures) for k
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     r = subprocess.run([sys.executable, "-c", code, str(repo_root)], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_a_piece_with_a_part_of_no_width_is_not_simple():
+    # a T ↔ square at K = 3 had been written as its 2-piece answer plus a sliver (two intervals out and back, area
+    # 1e-14) and a square with a spike, at IoU 1.000: shapely calls both valid
+    from host.dissect.approx.assemble import arrangement_report
+
+    square = [(5, 5), (-5, 5), (-5, -5), (5, -5)]
+    spike = [(-5, 5), (-5, -5), (5, -5), (5, -15), (5 + 1e-13, -5), (5, 5)]
+    sliver = [(0, -4.65), (1e-15, 0), (0, 5.35), (-1e-15, 0)]
+    assert Polygon(spike).is_valid and Polygon(sliver).is_valid
+    arr = [[{"piece": 0, "angle_deg": 0.0, "offset": [0.0, 0.0], "mirrored": False}]]
+    assert arrangement_report([{"local": square}], arr, [square])[0]
+    assert not arrangement_report([{"local": spike}], arr, [square])[0]
+    assert not arrangement_report([{"local": sliver}], arr, [square])[0]

@@ -277,3 +277,19 @@ def test_a_dxf_block_inserted_as_an_array_gives_every_copy(tmp_path):
     pieces = read_dxf(f)["pieces"]
     corners = sorted(tuple(np.round(np.min(p["outline"], 0), 3)) for p in pieces)
     assert corners == [(0, 0), (0, 20), (20, 0), (20, 20), (40, 0), (40, 20), (100, 0)], corners
+
+
+@pytest.mark.parametrize("outline, at", [
+    ([[0, 0], [40, 0], [40, -20], [40 + 1e-13, 0], [40, 40], [0, 40]], "(40, -20)"),   # a spike out and back
+    ([[0, 0], [1e-15, 20], [0, 40], [-1e-15, 20]], "(")])                                # a sliver of area 1e-14
+def test_a_piece_with_a_part_of_no_width_exits_2(run_kerf, tmp_path, outline, at):
+    # floating-point noise keeps such outlines valid: an approximate dissection wrote one, `kerf gcode` nested and cut
+    # it, and verification then refused the job's own sidecar (the rotated outline crossed itself)
+    from shapely.geometry import Polygon
+
+    assert Polygon(outline).is_valid
+    src = _pieces_file(tmp_path, lambda p: p.update(outline=outline, holes=[], engrave=[]))
+    r = run_kerf("gcode", src, "-o", tmp_path / "out" / "job.nc")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "pieces[0] (id p0): the outline has a part of no width (a spike or a sliver) at " + at in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

@@ -14,6 +14,7 @@ from shapely.ops import unary_union
 
 from host.dissect.approx.model import mirrored, theta_index
 from host.dissect.approx.optimize import _apply, _unpack, form_rows
+from host.pieces import zero_width_at
 
 
 def _rot(a):
@@ -147,9 +148,16 @@ def tiles(simple, report):
     return simple and all(q["overlap_fraction"] <= MAX_OVERLAP for q in report)
 
 
+def _simple(outline):
+    """A simple polygon of area with no part of no width: a sliver piece (two intervals out and back, area 1e-14) and
+    a spike had passed, a T ↔ square at K = 3 had been written as its 2-piece answer plus a sliver and a spike."""
+    poly = Polygon(outline)
+    return poly.is_valid and poly.area > 0 and zero_width_at(poly) is None
+
+
 def arrangement_report(pieces, arrangements, target_outlines):
     """IoU with each target, overlap area fraction, and whether every piece is a simple polygon."""
-    simple = all(Polygon(p["local"]).is_valid and Polygon(p["local"]).area > 0 for p in pieces)
+    simple = all(_simple(p["local"]) for p in pieces)
     stats = []
     for alpha, pl in enumerate(arrangements):
         polys = [cleaned_polygon(Polygon(placed_polygon(pieces[p["piece"]]["local"], p))) for p in pl]
