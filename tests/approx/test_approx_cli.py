@@ -256,3 +256,20 @@ def test_good_weight_regions_are_read(tmp_path):
     w = tmp_path / "w.json"
     w.write_text(json.dumps({"format": "kerf.approx-weights/1", "regions": regions}))
     assert _read_weights(w, 2)["regions"] == regions
+
+
+def test_a_written_dissection_with_a_piece_too_thin_to_cut_says_so(tmp_path, run_kerf):
+    # the best found is written when no answer keeps every piece 3 kerf widths wide, and that had gone unsaid
+    paths = []
+    for name, outline in (("L", [[0, 0], [30, 0], [30, 10], [10, 10], [10, 20], [0, 20]]),
+                          ("bar", [[0, 0], [40, 0], [40, 10], [0, 10]])):
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps({"format": "kerf.shape/1", "name": name, "outline": outline}))
+    args = ["dissect", "approx", *paths, "--pieces", "2", "--workers", "1", "--time-limit", "60", "--no-pictures"]
+    r = run_kerf(*args, "-o", tmp_path / "thin.json", "--kerf", "4")   # 12 mm: the 10 mm wide pieces are too thin
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "thin.json").read_text())["stats"]["min_width_ok"] is False
+    assert r.stderr == (f"kerf: warning: {tmp_path / 'thin.json'}: a piece has a part narrower than 12 mm (3 kerf "
+                        "widths of 4 mm): it may break or burn away when cut\n")
+    r = run_kerf(*args, "-o", tmp_path / "fine.json")
+    assert r.returncode == 0 and r.stderr == "", r.stderr

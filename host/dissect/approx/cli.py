@@ -88,7 +88,7 @@ def run(args):
     from host.dissect.approx.output import output_paths, write_outputs
     from host.fileio import check_outputs
     from host.dissect.approx.shapes import read_shape
-    from host.errors import InputError
+    from host.errors import InputError, warn
 
     if args.pieces < 2:
         raise InputError(None, "--pieces", f"K must be at least 2, got {args.pieces}")
@@ -109,5 +109,8 @@ def run(args):
                   partitions=args.correspondence_sets, lmin=args.interval_min, lmax=args.interval_max, log=log)
     write_outputs(doc, Path(args.output), pieces_out=args.pieces_out, pictures=not args.no_pictures)
     st = doc["stats"]
+    if not st["min_width_ok"]:  # the best found: written, but the user has to know before cutting it
+        warn(Path(args.output), None, f"a piece has a part narrower than {st['min_width_mm']:g} mm (3 kerf widths of "
+             f"{args.kerf:g} mm): it may break or burn away when cut")
     print(f"{args.output}: {args.pieces} pieces, max angular error {st['max_angle_error_deg']:.2f}°, "
           f"IoU {', '.join(f'{v:.3f}' for v in st['iou'])}, {st['seconds']:.1f} s")
