@@ -57,7 +57,7 @@ def zero_width_at(poly):
     lost = poly.boundary.difference(snapped.boundary.buffer(10 * grid))
     if lost.length <= 100 * grid:
         return None
-    return lost.representative_point() if hasattr(lost, "representative_point") else lost.centroid
+    return lost.representative_point()
 
 
 def repair_piece(p):

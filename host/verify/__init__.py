@@ -36,8 +36,9 @@ def write_outputs(report_path, image, job_doc, camera_doc, html_path=None, png_p
     png_path = Path(png_path) if png_path else report_path.with_suffix(".png")
     html_path = Path(html_path) if html_path else report_path.with_suffix(".html")
     annotated = annotate(image, report, details, camera_doc)
-    files = {png_path: annotated_png(image, report, details, camera_doc, annotated=annotated)}
-    files.update(report_html_files(html_path, image, report, details, camera_doc, annotated=annotated))
+    files = report_html_files(html_path, image, report, details, camera_doc, annotated=annotated)
+    if png_path not in files:  # by default the page's overview is the annotated PNG: encoded once
+        files[png_path] = annotated_png(image, report, details, camera_doc, annotated=annotated)
     files[report_path] = json_text(report)
     write_files(files)  # the pictures had been written before REPORT.json: a failure between left them alone
     return report

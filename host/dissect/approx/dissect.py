@@ -32,6 +32,7 @@ from host.dissect.approx.shapes import (CORNER_TURN_DEG, arc_lengths, arc_positi
                                          grid_edges, perimeter, points_at, polygon_edge_lengths, resample_at_corners, segment_counts,
                                          shape_doc, subdivide_positions)
 from host.errors import InputError, JobFailed
+from host.pieces import ZERO_WIDTH
 
 FORMAT = "kerf.approx-dissection/1"
 
@@ -839,13 +840,13 @@ def _piece_outline(pts):
 
     The outlines are sampled at the search's segments (a 10 × 10 piece of a polygon pair had 32
     vertices, one each 1.25 mm), which the pieces file and the G-code would carry as that many
-    collinear moves.  Vertices off their neighbours' chord by less than 1e-7 of the piece's size are
-    dropped (floating-point noise, not shape); curved outlines keep every vertex."""
+    collinear moves.  Vertices off their neighbours' chord by less than ZERO_WIDTH of the piece's size
+    are dropped (floating-point noise, not shape); curved outlines keep every vertex."""
     if len(pts) < 3:
         return pts
     poly = Polygon(pts)
     x0, y0, x1, y1 = poly.bounds
-    lean = poly.simplify(1e-7 * max(x1 - x0, y1 - y0, 1e-12))
+    lean = poly.simplify(ZERO_WIDTH * max(x1 - x0, y1 - y0, 1e-12))
     if lean.geom_type == "Polygon" and lean.is_valid and len(lean.exterior.coords) >= 4:
         poly = lean
     ring = poly.exterior
